@@ -1,0 +1,197 @@
+"""The ``multiscale`` command line.
+
+Maps errors to the contract's exit codes: 0 success, 2 bad input (one line
+on stderr, nothing written), 3 numerical instability (diagnostic on stderr,
+partial data kept and named), 1 anything else.  No traceback reaches the
+user unless ``MULTISCALE_DEBUG=1`` is set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from typing import Any, Sequence
+
+from multiscale.errors import EXIT_FAILURE, EXIT_INPUT, Error, InputError
+
+__all__ = ["main", "build_parser"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise InputError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
+def _json_default(obj: Any):
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if hasattr(obj, "as_dict"):
+        return obj.as_dict()
+    return str(obj)
+
+
+def _clean(obj: Any):
+    """NaN/inf -> None so the JSON is valid."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def print_json(data: Any) -> None:
+    text = json.dumps(data, default=_json_default)
+    print(json.dumps(_clean(json.loads(text)), indent=2))
+
+
+# ------------------------------------------------------------------ commands
+
+def _cmd_frameworks(args) -> int:
+    from multiscale import registry
+
+    rows = [registry.describe(name) for name in registry.names()]
+    if args.json:
+        print_json(rows)
+    else:
+        for r in rows:
+            flag = "yes" if r["available"] else f"no (missing {', '.join(r['missing'])})"
+            print(f"{r['name']:<6} {r['description']}\n       styles: {', '.join(r['styles'])}\n       available: {flag}")
+    return 0
+
+
+def _fluid_from_args(args):
+    from multiscale.fluid import Fluid, load_fluid
+
+    if getattr(args, "fluid", None):
+        return load_fluid(args.fluid)
+    if getattr(args, "density", None) is not None or getattr(args, "viscosity", None) is not None:
+        if args.density is None or args.viscosity is None:
+            raise InputError("give both --density RHO (kg/m^3) and --viscosity NU (m^2/s), or --fluid NAME")
+        return Fluid(name="custom", density=args.density, kinematic_viscosity=args.viscosity)
+    return None
+
+
+def _encode_options(args) -> dict:
+    opts = {}
+    for key in ("resolution", "dimension", "gap", "wall_speed"):
+        value = getattr(args, key, None)
+        if value is not None:
+            opts[key] = value
+    return opts
+
+
+def _cmd_encode(args) -> int:
+    from multiscale.generic import generic
+
+    fluid = _fluid_from_args(args)
+    if fluid is None:
+        raise InputError("encode needs --fluid NAME or --density RHO --viscosity NU")
+    enc = generic(fluid, framework=args.framework, **_encode_options(args))
+    if args.json:
+        print_json(enc.as_dict())
+    else:
+        print(f"{enc.framework} encoding of {fluid.name} (nu = {fluid.kinematic_viscosity:.3g} m^2/s)")
+        for k, v in enc.params.items():
+            if v is not None:
+                print(f"  {k:<20} {v:<14.6g} {enc.units.get(k, '')}")
+        print(f"  predicted nu: {enc.nu_predicted:.4g} ({enc.relation})")
+        for k, v in enc.mapping.items():
+            print(f"  {k:<20} {v}")
+        for w in enc.warnings:
+            print(f"  warning: {w}")
+    return 0
+
+
+def _add_fluid_args(p, with_params: bool = False) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--fluid", metavar="NAME", help="a named fluid from forcefields/fluids.toml")
+    if with_params:
+        g.add_argument("--params", metavar="FILE", help="TOML/JSON file of already-encoded parameters")
+    p.add_argument("--density", type=float, metavar="RHO", help="density in kg/m^3")
+    p.add_argument("--viscosity", type=float, metavar="NU", help="kinematic viscosity in m^2/s")
+    p.add_argument("--resolution", type=int, metavar="N", help="particles across the gap")
+    p.add_argument("--dimension", type=int, choices=(2, 3))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from multiscale import __version__
+
+    parser = _Parser(prog="multiscale", description="Encode real fluids as particle fluids, validate them in a "
+                     "virtual Couette viscometer, analyse Martini trajectories.")
+    parser.add_argument("--version", action="version", version=f"multiscale {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("frameworks", help="list registered frameworks and whether LAMMPS has their styles")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=_cmd_frameworks)
+
+    p = sub.add_parser("encode", help="encode a real fluid as particle-fluid parameters")
+    p.add_argument("framework")
+    _add_fluid_args(p)
+    p.add_argument("--gap", type=float, help="viscometer gap d in m (SPH)")
+    p.add_argument("--wall-speed", dest="wall_speed", type=float, help="moving-wall speed U0 in m/s (SPH)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=_cmd_encode)
+
+    for module in ("multiscale.viscometer_cli", "multiscale.sweep", "multiscale.report", "multiscale.analysis.commands"):
+        _maybe_add(module, sub)
+    return parser
+
+
+def _maybe_add(module: str, sub) -> None:
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return  # that command family is not part of this build
+        raise
+    mod.add_subcommands(sub)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    debug = os.environ.get("MULTISCALE_DEBUG") == "1"
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        return int(args.handler(args) or 0)
+    except Error as exc:
+        if debug:
+            raise
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        kind = "error" if exc.exit_code != 3 else "instability"
+        print(f"multiscale: {kind}: {msg}", file=sys.stderr)
+        partial = getattr(exc, "partial_output", None)
+        if partial:
+            print(f"multiscale: partial data kept in {partial}", file=sys.stderr)
+        return exc.exit_code
+    except BrokenPipeError:  # output piped into head & co.
+        return 0
+    except KeyboardInterrupt:
+        print("multiscale: interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:  # --help / --version
+        return int(exc.code or 0) if isinstance(exc.code, int) else EXIT_INPUT
+    except Exception as exc:  # pragma: no cover - the last resort
+        if debug:
+            raise
+        print(f"multiscale: unexpected {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
+              "(rerun with MULTISCALE_DEBUG=1 for the traceback and report it)", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""EncodedFluid: a real fluid expressed as particle-fluid parameters."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from multiscale.fluid import Fluid
+
+__all__ = ["EncodedFluid"]
+
+
+@dataclass(frozen=True)
+class EncodedFluid:
+    """The result of :func:`multiscale.generic`.
+
+    Attributes
+    ----------
+    framework : str
+        Registry name of the framework that encoded it (``"sph"``, ``"dpd"``).
+    params : dict
+        Encoded parameters in the framework's units (SI for SPH, reduced for DPD).
+    units : dict
+        Unit of every entry of *params*.
+    fluid : Fluid or None
+        The real fluid asked for (None when parameters were given directly).
+    nu_predicted : float or None
+        Predicted kinematic viscosity of the particle fluid, in m²/s (SPH) or
+        reduced units (DPD; ``mapping`` converts).
+    relation : str
+        How *nu_predicted* was obtained (theory formula or calibrated model, with its range).
+    numerics : dict
+        Resolution, dimension, Mach and Reynolds numbers, time step, ... .
+    mapping : dict
+        Physical units of the reduced ones (DPD).
+    warnings : tuple of str
+        Guidance violated by this encoding, with numbers.
+    """
+
+    framework: str
+    params: dict
+    units: dict
+    fluid: Fluid | None = None
+    nu_predicted: float | None = None
+    relation: str = ""
+    numerics: dict = field(default_factory=dict)
+    mapping: dict = field(default_factory=dict)
+    warnings: tuple = ()
+
+    @property
+    def nu_target(self) -> float | None:
+        """Target kinematic viscosity in the framework's units (None without a fluid)."""
+        if self.fluid is None:
+            return None
+        if "nu_reduced_target" in self.mapping:
+            return self.mapping["nu_reduced_target"]
+        return self.fluid.kinematic_viscosity
+
+    def with_params(self, **changes: Any) -> "EncodedFluid":
+        return replace(self, params={**self.params, **changes})
+
+    def as_dict(self) -> dict:
+        return {
+            "framework": self.framework,
+            "fluid": self.fluid.as_dict() if self.fluid else None,
+            "params": dict(self.params),
+            "units": dict(self.units),
+            "nu_predicted": self.nu_predicted,
+            "relation": self.relation,
+            "numerics": dict(self.numerics),
+            "mapping": dict(self.mapping),
+            "warnings": list(self.warnings),
+        }

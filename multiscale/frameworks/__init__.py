@@ -1,0 +1,1 @@
+"""Built-in frameworks. Each module exposes ``FRAMEWORK``, registered via entry points."""

@@ -1,0 +1,132 @@
+"""SPH framework: a real fluid as an SMD updated-Lagrangian SPH fluid (SI units).
+
+The particle fluid is LAMMPS' MACHDYN ``smd/ulsph`` with a Tait equation of
+state (exponent 7) and Monaghan's linear artificial viscosity ``Q1``; walls
+are rigid particles that touch the fluid through ``smd/hertz`` contacts
+(seed report §4.1-4.2).  Viscosity is not an input of this fluid: it
+emerges from ``q1``, ``c0`` and the spacing ``h`` (report §3.2, §5.3):
+
+.. math::
+
+    \\hat\\nu = C\\, q_1\\, c_0\\, h
+
+with :math:`C` from the calibrated model in ``data/sph_viscosity_model.json``
+(fitted on viscometer sweeps) or, without it, from Monaghan's relation
+:math:`\\nu = \\alpha c_0 h_{ij} / (2(d+2))` halved for a one-sided term.
+:func:`encode` inverts the relation for ``q1``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from multiscale._paths import data_dir
+from multiscale.encoded import EncodedFluid
+from multiscale.errors import ParameterError
+from multiscale.fluid import Fluid
+from multiscale.frameworks.base import FrameworkBase, Spec
+
+__all__ = ["SPH", "FRAMEWORK", "viscosity_model"]
+
+TAIT_EXPONENT = 7
+MACH_MAX = 0.3
+
+
+def viscosity_model(dimension: int = 2) -> dict:
+    """The ν̂ = C q1 c0 h model: calibrated if ``data/sph_viscosity_model.json`` exists, else theory."""
+    path = data_dir() / "sph_viscosity_model.json"
+    if path.exists():
+        model = json.loads(path.read_text())
+        if str(dimension) in model.get("by_dimension", {}):
+            m = dict(model["by_dimension"][str(dimension)])
+            m.setdefault("source", str(path.name))
+            m["calibrated"] = True
+            return m
+    # Monaghan (2005) nu = alpha h c /(2(d+2)) with h the kernel support; one-sided (approach only) ~ half
+    return {"C": 1.0 / (4.0 * (dimension + 2)), "calibrated": False,
+            "relation": f"theory: nu = q1 c0 h / {4 * (dimension + 2)} (Monaghan, one-sided; not calibrated)",
+            "valid": {}}
+
+
+class SPH(FrameworkBase):
+    name = "sph"
+    description = "smoothed particle hydrodynamics (SMD updated-Lagrangian ulsph + Hertz walls), SI units"
+    STYLES = (("atom", "smd"), ("pair", "smd/ulsph"), ("pair", "smd/hertz"),
+              ("fix", "smd/integrate_ulsph"), ("compute", "smd/rho"), ("fix", "ave/chunk"))
+    PARAMS = {
+        "density": Spec("kg/m^3", required=True),
+        "c0": Spec("m/s", required=True, doc="artificial speed of sound"),
+        "q1": Spec("-", required=True, doc="linear artificial-viscosity coefficient"),
+        "spacing": Spec("m", required=True, doc="initial particle spacing h (l0)"),
+        "kernel_radius": Spec("m", default=None, doc="SPH kernel radius of one particle"),
+        "contact_stiffness": Spec("Pa", default=None, doc="Hertz stiffness E of fluid-wall contacts"),
+        "dt": Spec("s", default=None),
+        "seed": Spec("-", default=None, kind=int),
+    }
+    OPTIONS = {
+        "resolution": Spec("particles across the gap", default=20, kind=int, low=4, high=400),
+        "dimension": Spec("-", default=2, kind=int, low=1, high=3),
+        "gap": Spec("m", default=1e-3),
+        "wall_speed": Spec("m/s", default=1e-3),
+        "c0": Spec("m/s", default=0.2),
+        "mach": Spec("-", default=None, high=MACH_MAX),
+        "q1": Spec("-", default=None),
+    }
+    KERNEL_FACTOR = 1.25   # kernel radius / spacing (pair support 2.5 h)
+
+    def encode(self, fluid: Fluid, **options) -> EncodedFluid:
+        o = self.options(**options)
+        if o["resolution"] < 5:
+            raise ParameterError(f"resolution {o['resolution']} is too coarse: use at least 5 particles across the gap")
+        h = o["gap"] / o["resolution"]
+        c0 = o["wall_speed"] / o["mach"] if o.get("mach") else o["c0"]
+        model = viscosity_model(o["dimension"])
+        q1 = o["q1"] or fluid.kinematic_viscosity / (model["C"] * c0 * h)
+        params = {"density": fluid.density, "c0": c0, "q1": q1, "spacing": h,
+                  "kernel_radius": self.KERNEL_FACTOR * h, "contact_stiffness": None}
+        return self._finish(params, fluid, o, model)
+
+    def from_params(self, params: dict, fluid: Fluid | None = None, **options) -> EncodedFluid:
+        p = self.params(params)
+        o = self.options(**{k: v for k, v in options.items() if v is not None})
+        o["resolution"] = max(5, int(round(o["gap"] / p["spacing"])))
+        return self._finish(p, fluid, o, viscosity_model(o["dimension"]))
+
+    def _finish(self, p: dict, fluid, o: dict, model: dict) -> EncodedFluid:
+        h, c0, q1 = p["spacing"], p["c0"], p["q1"]
+        if p.get("kernel_radius") is None:
+            p["kernel_radius"] = self.KERNEL_FACTOR * h
+        nu = model["C"] * q1 * c0 * h
+        U0, d = o["wall_speed"], o["gap"]
+        mach = U0 / c0
+        if mach > MACH_MAX:
+            raise ParameterError(f"Mach number U0/c0 = {mach:.3g} exceeds {MACH_MAX}: raise c0 above "
+                                 f"{U0 / MACH_MAX:.3g} m/s or lower the wall speed")
+        if d / h < 5:
+            raise ParameterError(f"only {d / h:.1f} particles across the gap: use a spacing below {d / 5:.3g} m")
+        re = U0 * d / nu
+        warnings = []
+        if re > 0.1:
+            warnings.append(f"Re = U0 d/nu = {re:.3g} > 0.1: the report's optimal viscometer needs Re << 0.1 "
+                            "(lower --wall-speed or the gap)")
+        eq8 = h / (c0 * d * d / nu)
+        if eq8 > 0.01:
+            warnings.append(f"Eq. 8: h/(c0 d^2/nu) = {eq8:.3g} is not << 1: the wall lag h/c0 is not negligible "
+                            "against d^2/nu (raise c0 or the resolution)")
+        valid = model.get("valid", {})
+        for key, val in (("q1", q1), ("c0", c0), ("spacing", h)):
+            lo, hi = valid.get(key, (None, None)) if isinstance(valid.get(key), (list, tuple)) else (None, None)
+            if lo is not None and not (lo <= val <= hi):
+                warnings.append(f"{key} = {val:.3g} is outside the calibrated range [{lo:.3g}, {hi:.3g}] of the viscosity model")
+        units = {"density": "kg/m^3", "c0": "m/s", "q1": "-", "spacing": "m", "kernel_radius": "m",
+                 "contact_stiffness": "Pa", "dt": "s", "seed": "-"}
+        numerics = {"dimension": o["dimension"], "resolution": o["resolution"], "gap": d, "wall_speed": U0,
+                    "mach": mach, "reynolds": re, "tait_exponent": TAIT_EXPONENT,
+                    "tait_B": p["density"] * c0 ** 2 / TAIT_EXPONENT, "eq8_ratio": eq8}
+        return EncodedFluid(framework=self.name, params=p, units=units, fluid=fluid, nu_predicted=nu,
+                            relation=model.get("relation", f"calibrated: nu = {model['C']:.4g} q1 c0 h"),
+                            numerics=numerics, warnings=tuple(warnings))
+
+
+FRAMEWORK = SPH()

@@ -1,0 +1,48 @@
+"""generic(): encode a real fluid with a registered framework.
+
+The name follows the predecessor toolkit's *generic* class (seed report
+§3.3): one entry point that hides the framework's physics from the user.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from multiscale import registry
+from multiscale.encoded import EncodedFluid
+from multiscale.errors import ParameterError
+from multiscale.fluid import Fluid, load_fluid
+
+__all__ = ["generic"]
+
+
+def generic(fluid: Fluid | str | None = None, framework: str = "sph", *,
+            params: Mapping[str, Any] | None = None, **options: Any) -> EncodedFluid:
+    """Encode *fluid* as a particle fluid of *framework*.
+
+    Parameters
+    ----------
+    fluid : Fluid or str or None
+        The real fluid, or the name of one in ``forcefields/fluids.toml``.
+        May be None only when *params* is given.
+    framework : str
+        Registry name (``multiscale.registry.names()``).
+    params : mapping, optional
+        Already-encoded parameters (the ``--params FILE`` route); bypasses
+        encoding but is validated (unknown keys raise).
+    **options
+        Framework numerics, e.g. ``resolution`` (particles across the gap),
+        ``dimension``, ``mach``; unknown options raise ParameterError.
+
+    Returns
+    -------
+    EncodedFluid
+    """
+    fw = registry.get(framework)
+    if isinstance(fluid, str):
+        fluid = load_fluid(fluid)
+    if params is not None:
+        return fw.from_params(dict(params), fluid=fluid, **options)
+    if fluid is None:
+        raise ParameterError("generic() needs a fluid (a Fluid or a fluid name) or params=")
+    return fw.encode(fluid, **options)

@@ -1,0 +1,174 @@
+"""A scene as plain data, rendered to a LAMMPS deck that holds only what it needs.
+
+A :class:`Scene` lists the parts of a simulation -- units and box, particle
+groups, interactions, computes, fixes, outputs and run stages -- each as a
+:class:`Part` that remembers where it came from.  :meth:`Scene.render`
+writes them in LAMMPS order with one comment per block naming its origin.
+
+Interactions are kept as :class:`PairTerm` entries rather than text so the
+renderer can decide: one term gives a plain ``pair_style``; several give
+``hybrid/overlay`` with the sub-style named in every ``pair_coeff``.  A scene
+without walls therefore never mentions a contact style, and a scene without
+a dump request writes no dump.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable
+
+__all__ = ["Part", "PairTerm", "Stage", "Scene"]
+
+
+@dataclass
+class Part:
+    """A block of deck lines with the scene part it came from.
+
+    Parameters
+    ----------
+    origin : str
+        Short description, rendered as the block's comment
+        (e.g. ``"walls: rigid particles (viscometer)"``).
+    lines : list of str
+        LAMMPS commands, one per entry.
+    styles : list of (category, style)
+        LAMMPS styles the lines use, checked before a run.
+    """
+
+    origin: str
+    lines: list[str] = field(default_factory=list)
+    styles: list[tuple[str, str]] = field(default_factory=list)
+
+
+@dataclass
+class PairTerm:
+    """One pair interaction: a style, its global arguments and its coefficients.
+
+    ``coeffs`` holds ``(i, j, args)`` tuples; ``i``/``j`` are type numbers or
+    LAMMPS wildcards as strings.
+    """
+
+    style: str
+    args: str = ""
+    coeffs: list[tuple[str, str, str]] = field(default_factory=list)
+    origin: str = ""
+
+
+@dataclass
+class Stage:
+    """A run stage: commands before it, ``run steps``, commands after it."""
+
+    name: str
+    steps: int
+    before: list[str] = field(default_factory=list)
+    after: list[str] = field(default_factory=list)
+    origin: str = ""
+    styles: list[tuple[str, str]] = field(default_factory=list)
+
+
+@dataclass
+class Scene:
+    """Everything a deck needs, as data.
+
+    Attributes
+    ----------
+    title : str
+    units, dimension, boundary, atom_style : str, int, str, str
+    setup : list of Part
+        Box, lattice, regions, particle creation, masses, groups, ``set``.
+    pair : list of PairTerm
+    settings : list of Part
+        Neighbour lists, communication, time step.
+    computes, fixes, outputs : list of Part
+    stages : list of Stage
+    files : dict
+        Extra files (name -> text) written beside the deck (data files).
+    """
+
+    title: str
+    units: str = "si"
+    dimension: int = 3
+    boundary: str = "p p p"
+    atom_style: str = "atomic"
+    setup: list[Part] = field(default_factory=list)
+    pair: list[PairTerm] = field(default_factory=list)
+    settings: list[Part] = field(default_factory=list)
+    computes: list[Part] = field(default_factory=list)
+    fixes: list[Part] = field(default_factory=list)
+    outputs: list[Part] = field(default_factory=list)
+    stages: list[Stage] = field(default_factory=list)
+    files: dict[str, str] = field(default_factory=dict)
+    atom_modify: str = ""
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def total_steps(self) -> int:
+        return sum(s.steps for s in self.stages)
+
+    def styles(self) -> list[tuple[str, str]]:
+        """Every (category, style) the scene uses, in first-use order."""
+        found: list[tuple[str, str]] = [("atom", self.atom_style.split()[0])]
+        if len(self.pair) > 1:
+            found.append(("pair", "hybrid/overlay"))
+        found += [("pair", t.style) for t in self.pair]
+        for part in self._parts():
+            found += part.styles
+        for st in self.stages:
+            found += st.styles
+        out, seen = [], set()
+        for item in found:
+            if item not in seen:
+                seen.add(item)
+                out.append(item)
+        return out
+
+    def _parts(self) -> Iterable[Part]:
+        yield from self.setup
+        yield from self.settings
+        yield from self.computes
+        yield from self.fixes
+        yield from self.outputs
+
+    # ---------------------------------------------------------------- rendering
+    def render(self) -> str:
+        """The deck text, runnable with plain ``lmp -in``."""
+        out: list[str] = [f"# {self.title}", "# written by multiscale; each block names the scene part it came from", ""]
+        out += ["# --- units and box (scene)", f"units {self.units}", f"dimension {self.dimension}",
+                f"boundary {self.boundary}", f"atom_style {self.atom_style}"]
+        if self.atom_modify:
+            out.append(f"atom_modify {self.atom_modify}")
+        out.append("")
+        for part in self.setup:
+            out += self._block(part)
+        if self.pair:
+            out += self._render_pair()
+        for group in (self.settings, self.computes, self.fixes, self.outputs):
+            for part in group:
+                out += self._block(part)
+        for st in self.stages:
+            out.append(f"# --- stage '{st.name}': {st.steps} steps" + (f" ({st.origin})" if st.origin else ""))
+            out += st.before
+            if st.steps > 0:
+                out.append(f"run {int(st.steps)}")
+            out += st.after
+            out.append("")
+        return "\n".join(out).rstrip() + "\n"
+
+    @staticmethod
+    def _block(part: Part) -> list[str]:
+        if not part.lines:
+            return []
+        return [f"# --- {part.origin}"] + list(part.lines) + [""]
+
+    def _render_pair(self) -> list[str]:
+        origins = "; ".join(t.origin for t in self.pair if t.origin)
+        out = [f"# --- interactions: {origins}" if origins else "# --- interactions"]
+        if len(self.pair) == 1:
+            t = self.pair[0]
+            out.append(f"pair_style {t.style} {t.args}".rstrip())
+            out += [f"pair_coeff {i} {j} {a}".rstrip() for i, j, a in t.coeffs]
+        else:
+            out.append("pair_style hybrid/overlay " + " ".join(f"{t.style} {t.args}".strip() for t in self.pair))
+            for t in self.pair:
+                out += [f"pair_coeff {i} {j} {t.style} {a}".rstrip() for i, j, a in t.coeffs]
+        return out + [""]
