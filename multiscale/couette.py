@@ -458,6 +458,10 @@ def _steady(solution, y_star):
 
 @functools.lru_cache(maxsize=64)
 def _half_time_constant_cached(solution, y_star):
+    return _half_time_constant_root(solution, y_star)
+
+
+def _half_time_constant_root(solution, y_star):
     target = 0.5 * float(_steady(solution, y_star))
     if not np.isfinite(target) or abs(target) < 1e-12:
         raise ParameterError(
@@ -510,7 +514,10 @@ def half_time_constant(solution=velocity, y_star=None):
         return FO_HALF
     if solution is velocity_lees_edwards and y_star in (0.25, 0.75):
         return FO_HALF_LEES_EDWARDS
-    return _half_time_constant_cached(solution, y_star)
+    try:
+        return _half_time_constant_cached(solution, y_star)
+    except TypeError:  # unhashable callable: no caching
+        return _half_time_constant_root(solution, y_star)
 
 
 # ---------------------------------------------------------------------------

@@ -340,8 +340,14 @@ def _run_inprocess(deck, workdir, *, progress, chunk, on_chunk, desc) -> RunResu
     lmp = None
     chunks: list[tuple[int, int]] = []  # (thermo blocks, thermo interval) of each run/minimize, in order
     every = 0
+    saved_stdout = None
     try:
         os.chdir(workdir)
+        # some styles (SMD) printf to the C stdout even with -screen none: keep it in a file
+        sys.stdout.flush()
+        saved_stdout = os.dup(1)
+        with open(workdir / "stdout.txt", "wb") as sink:
+            os.dup2(sink.fileno(), 1)
         lmp = _new_instance(logfile)
         for line in lines:
             n = _run_steps(line)
@@ -379,6 +385,14 @@ def _run_inprocess(deck, workdir, *, progress, chunk, on_chunk, desc) -> RunResu
     finally:
         if lmp is not None:
             lmp.close()
+        if saved_stdout is not None:
+            try:
+                import ctypes as _ct
+                _ct.CDLL(None).fflush(None)
+            except Exception:  # pragma: no cover
+                pass
+            os.dup2(saved_stdout, 1)
+            os.close(saved_stdout)
         os.chdir(cwd)
         if bar is not None:
             bar.close()

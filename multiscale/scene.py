@@ -108,9 +108,10 @@ class Scene:
     def styles(self) -> list[tuple[str, str]]:
         """Every (category, style) the scene uses, in first-use order."""
         found: list[tuple[str, str]] = [("atom", self.atom_style.split()[0])]
-        if len(self.pair) > 1:
+        terms = self._pair_terms()
+        if len(terms) > 1:
             found.append(("pair", "hybrid/overlay"))
-        found += [("pair", t.style) for t in self.pair]
+        found += [("pair", t.style) for t in terms]
         for part in self._parts():
             found += part.styles
         for st in self.stages:
@@ -160,15 +161,20 @@ class Scene:
             return []
         return [f"# --- {part.origin}"] + list(part.lines) + [""]
 
+    def _pair_terms(self) -> list[PairTerm]:
+        """Terms that are real styles (``none`` only marks pairs that do not interact)."""
+        return [t for t in self.pair if t.style != "none"]
+
     def _render_pair(self) -> list[str]:
+        terms = self._pair_terms()
         origins = "; ".join(t.origin for t in self.pair if t.origin)
         out = [f"# --- interactions: {origins}" if origins else "# --- interactions"]
-        if len(self.pair) == 1:
-            t = self.pair[0]
+        if len(terms) == 1:
+            t = terms[0]
             out.append(f"pair_style {t.style} {t.args}".rstrip())
             out += [f"pair_coeff {i} {j} {a}".rstrip() for i, j, a in t.coeffs]
         else:
-            out.append("pair_style hybrid/overlay " + " ".join(f"{t.style} {t.args}".strip() for t in self.pair))
+            out.append("pair_style hybrid/overlay " + " ".join(f"{t.style} {t.args}".strip() for t in terms))
             for t in self.pair:
                 out += [f"pair_coeff {i} {j} {t.style} {a}".rstrip() for i, j, a in t.coeffs]
         return out + [""]

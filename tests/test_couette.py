@@ -41,7 +41,7 @@ def ref_lees_edwards(t, y):
     return np.asarray(y[0] - 0.5 + s / PI, dtype=float)
 
 
-def crank_nicolson_couette(t_out, n_cells=200, dt=2.5e-5):
+def crank_nicolson_couette(t_out, n_cells=200, dt=1e-4):
     """u_t = u_yy on [0, 1], u(0)=1, u(1)=0, u(y,0)=0 (Rannacher start)."""
     h = 1.0 / n_cells
     y = np.linspace(0.0, 1.0, n_cells + 1)
@@ -53,7 +53,8 @@ def crank_nicolson_couette(t_out, n_cells=200, dt=2.5e-5):
     eye = np.eye(m)
     be = np.linalg.inv(eye - 0.5 * dt * lap)          # backward Euler, dt/2
     cn_l = np.linalg.inv(eye - 0.5 * dt * lap)
-    cn_r = eye + 0.5 * dt * lap
+    step = cn_l @ (eye + 0.5 * dt * lap)               # one Crank-Nicolson step
+    drive = cn_l @ (dt * bc)
     u = np.zeros(m)
     t = 0.0
     for _ in range(4):                                 # 4 half steps of BE
@@ -62,7 +63,7 @@ def crank_nicolson_couette(t_out, n_cells=200, dt=2.5e-5):
     out = {}
     for target in sorted(t_out):
         while t < target - 1e-12:
-            u = cn_l @ (cn_r @ u + dt * bc)
+            u = step @ u + drive
             t += dt
         out[target] = np.concatenate([[1.0], u, [0.0]])
     return y, out
@@ -107,7 +108,7 @@ def test_velocity_agrees_with_finite_difference_heat_equation():
     y, sol = crank_nicolson_couette(times)
     for t in times:
         err = np.max(np.abs(sol[t] - c.velocity(t, y)))
-        assert err < 2e-4, (t, err)
+        assert err < 5e-5, (t, err)
     # the check resolves a 1 % change in viscosity (i.e. in t*)
     assert np.max(np.abs(sol[0.1] - c.velocity(0.101, y))) > 1e-3
 

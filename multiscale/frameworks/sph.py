@@ -72,11 +72,18 @@ class SPH(FrameworkBase):
         "c0": Spec("m/s", default=0.2),
         "mach": Spec("-", default=None, high=MACH_MAX),
         "q1": Spec("-", default=None),
+        "preset": Spec("-", default="quick", kind=str),
     }
     KERNEL_FACTOR = 1.25   # kernel radius / spacing (pair support 2.5 h)
 
     def encode(self, fluid: Fluid, **options) -> EncodedFluid:
+        from multiscale.frameworks.sph_viscometer import preset
+
         o = self.options(**options)
+        pr = preset(o["preset"])
+        for key in ("resolution", "gap", "wall_speed", "c0"):
+            if key not in options or options[key] is None:
+                o[key] = pr.get(key, o[key])
         if o["resolution"] < 5:
             raise ParameterError(f"resolution {o['resolution']} is too coarse: use at least 5 particles across the gap")
         h = o["gap"] / o["resolution"]
@@ -86,6 +93,13 @@ class SPH(FrameworkBase):
         params = {"density": fluid.density, "c0": c0, "q1": q1, "spacing": h,
                   "kernel_radius": self.KERNEL_FACTOR * h, "contact_stiffness": None}
         return self._finish(params, fluid, o, model)
+
+    def viscometer_setup(self, enc: EncodedFluid, **kw):
+        """The Couette cell of this fluid (:mod:`multiscale.frameworks.sph_viscometer`)."""
+        from multiscale.frameworks.sph_viscometer import build_setup
+
+        kw["preset_name"] = kw.pop("preset", "quick")
+        return build_setup(enc, **kw)
 
     def from_params(self, params: dict, fluid: Fluid | None = None, **options) -> EncodedFluid:
         p = self.params(params)

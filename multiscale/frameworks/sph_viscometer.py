@@ -1,0 +1,207 @@
+"""The SPH Couette cell: geometry, deck blocks, time-step criteria, watchdog limits.
+
+Geometry (2D, seed report Fig. 10, periodic along x, fixed along y)::
+
+    y = d + h/2   o   o   o   o   o     top wall row (type 3), moves at U0
+    y = d          *   *   *   *   *    fluid rows: x = (i + 1/2) h, y = j h, j = 0..N
+      ...          *   *   *   *   *
+    y = 0          *   *   *   *   *
+    y = -h/2      o   o   o   o   o     bottom wall row (type 2), at rest
+
+Wall particles sit at x = i h, half a spacing off the fluid columns, so every
+fluid particle of the first row rests in the pocket between two wall
+particles (the "interlocking" the report obtained by equilibrating under a
+top pressure).  The fluid is packed ``precompression`` denser than rho0, so
+its Tait pressure holds it against both walls; contacts are radial Hertz
+forces (``smd/hertz``) only -- the walls take no part in the SPH sums.
+Momentum therefore enters through the pockets and the first fluid rows move
+with their wall: the effective gap is the distance between the first and
+last fluid rows, d.
+
+Time-step criteria (framework time unit: s):
+
+* CFL: :math:`\\Delta t \\le 0.25\\, h/(c_0 + U_0)`;
+* viscous: :math:`\\Delta t \\le 0.125\\, h^2/\\nu`;
+* Hertz contact: :math:`\\Delta t \\le 0.2 \\sqrt{m/k}` with the contact
+  stiffness :math:`k = \\tfrac{3}{2} \\cdot \\tfrac{16}{15} E \\sqrt{\\delta r_g}`
+  at the equilibrium overlap :math:`\\delta` under the Tait pressure.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+from multiscale import couette
+from multiscale._paths import forcefields_dir
+from multiscale.errors import ParameterError, UnknownNameError
+from multiscale.scene import PairTerm, Part, Scene, Stage
+from multiscale.timestep import Criterion, plan
+from multiscale.watchdog import Limits
+
+__all__ = ["presets", "criteria", "build_setup"]
+
+_HERTZ_PREFACTOR = 16.0 / 15.0
+
+
+def presets() -> dict:
+    return tomllib.loads((forcefields_dir() / "sph" / "viscometer.toml").read_text())
+
+
+def preset(name: str) -> dict:
+    table = presets()
+    if name not in table or name == "defaults":
+        raise UnknownNameError(f"unknown sph preset {name!r}; use one of: "
+                               + ", ".join(k for k in table if k != "defaults"))
+    return {**table["defaults"], **table[name]}
+
+
+def contact(h: float, rho0: float, c0: float, E: float, precompression: float) -> dict:
+    """Equilibrium Hertz contact of a first-row fluid particle in its wall pocket."""
+    B = rho0 * c0 ** 2 / 7.0
+    P = B * ((1 + precompression) ** 7 - 1) if precompression > 0 else 0.05 * B
+    D = h * math.sqrt(0.5)                     # centre distance to each of the two wall particles
+    cos_angle = 0.5 * h / D
+    force = max(P * h, 1e-30) / (2 * cos_angle)  # per contact, 2D (per unit depth of one particle)
+    r_geom = 0.25 * D                           # R_i R_j / (R_i + R_j) with equal contact radii D/2
+    delta = (force / (_HERTZ_PREFACTOR * E * math.sqrt(r_geom))) ** (2.0 / 3.0)
+    k = 1.5 * _HERTZ_PREFACTOR * E * math.sqrt(delta * r_geom)
+    return {"tait_B": B, "pressure": P, "distance": D, "force": force, "overlap": delta, "stiffness": k}
+
+
+def criteria(h: float, rho0: float, c0: float, U0: float, nu: float, E: float, precompression: float,
+             dimension: int = 2) -> list[Criterion]:
+    m = rho0 * h ** dimension
+    ct = contact(h, rho0, c0, E, precompression)
+    return [
+        Criterion("cfl", 0.25 * h / (c0 + U0), f"0.25 h/(c0+U0) = 0.25*{h:.3g}/({c0:.3g}+{U0:.3g})"),
+        Criterion("viscous", 0.125 * h * h / nu, f"0.125 h^2/nu = 0.125*{h:.3g}^2/{nu:.3g}"),
+        Criterion("hertz_contact", 0.2 * math.sqrt(m / ct["stiffness"]),
+                  f"0.2 sqrt(m/k), m = {m:.3g}, k = {ct['stiffness']:.3g} (E = {E:.3g} Pa, overlap {ct['overlap']:.3g} m)"),
+    ]
+
+
+def _f(x: float) -> str:
+    return f"{x:.10g}"
+
+
+def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, duration=None, dt=None,
+                np=1, max_wall_time=None, length_ratio=None, contact_stiffness=None, precompression=None,
+                frames=None):
+    """The viscometer :class:`~multiscale.viscometer.Setup` of an SPH-encoded fluid."""
+    from multiscale.viscometer import Setup
+
+    pr = preset(preset_name)
+    p = enc.params
+    h = float(p["spacing"])
+    d = float(gap or enc.numerics.get("gap") or pr["gap"])
+    U0 = float(wall_speed or enc.numerics.get("wall_speed") or pr["wall_speed"])
+    rho0, c0, q1 = float(p["density"]), float(p["c0"]), float(p["q1"])
+    kr = float(p.get("kernel_radius") or pr["kernel_factor"] * h)
+    E = float(contact_stiffness or p.get("contact_stiffness") or pr["contact_stiffness"])
+    s = float(pr["precompression"] if precompression is None else precompression)
+    ny = int(round(d / h))
+    if abs(ny * h - d) > 1e-6 * d:
+        raise ParameterError(f"gap {d:.4g} m is not a whole number of spacings h = {h:.4g} m "
+                             f"(use --gap {ny * h:.4g} or a resolution that divides it)")
+    if ny < 5:
+        raise ParameterError(f"only {ny} spacings across the gap: use at least 5 (lower the spacing or widen the gap)")
+    if U0 / c0 > 0.3:
+        raise ParameterError(f"Mach number U0/c0 = {U0 / c0:.3g} > 0.3: the SPH fluid is no longer weakly "
+                             f"compressible; raise c0 above {U0 / 0.3:.3g} m/s or lower --wall-speed")
+    nx = max(4, int(round((length_ratio or pr["length_ratio"]) * ny)))
+    Lx = nx * h
+    nu = float(enc.nu_predicted)
+    n_frames = int(frames or pr["frames"])
+    fo_plan = float(duration or pr["planned_fourier"])
+    crit = criteria(h, rho0, c0, U0, nu, E, s)
+    n_fluid = nx * (ny + 1)
+    n_wall = 2 * nx
+
+    def steps_for(step):
+        n_eq = int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
+        nfreq = max(1, int(math.ceil(fo_plan * d * d / nu / step / n_frames)))
+        return n_eq + nfreq * n_frames
+
+    pl = plan(crit, dt=dt if dt is not None else p.get("dt"), steps_for=steps_for, particles=n_fluid + n_wall,
+              framework="sph", np=np, max_wall_time=max_wall_time)
+    step = pl.dt
+    n_eq = int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
+    nfreq = max(1, int(math.ceil(fo_plan * d * d / nu / step / n_frames)))
+    n_run = nfreq * n_frames
+    vol = h * h
+    r_contact = 0.5 * h * math.sqrt(0.5)
+
+    def scene_for(seed_value: int) -> Scene:
+        sc = Scene(title=f"SPH Couette viscometer: {enc.fluid.name if enc.fluid else 'custom'} fluid, "
+                         f"d = {d:.4g} m, U0 = {U0:.4g} m/s, {ny + 1} x {nx} fluid particles",
+                   units="si", dimension=2, boundary="p f p", atom_style="smd", atom_modify="map array")
+        sc.setup.append(Part("box: 2D channel, periodic along x, walls along y (viscometer cell)", [
+            "newton off  # smd pair styles need half neighbour lists without newton",
+            f"region box block 0 {_f(Lx)} {_f(-2 * h)} {_f(d + 2 * h)} {_f(-0.5 * h)} {_f(0.5 * h)} units box",
+            "create_box 3 box"]))
+        sc.setup.append(Part("fluid: square lattice of spacing h, rows y = 0..d (sph encoding)", [
+            f"lattice sq {_f(h)} origin 0.5 0.0 0.0",
+            f"region fluid_slab block 0 {_f(Lx)} {_f(-0.25 * h)} {_f(d + 0.25 * h)} {_f(-0.5 * h)} {_f(0.5 * h)} units box",
+            "create_atoms 1 region fluid_slab"]))
+        sc.setup.append(Part("walls: one rigid row each side, x offset h/2 so the fluid interlocks (viscometer cell)", [
+            f"lattice sq {_f(h)} origin 0.0 0.5 0.0",
+            f"region bottom_row block 0 {_f(Lx)} {_f(-0.75 * h)} {_f(-0.25 * h)} {_f(-0.5 * h)} {_f(0.5 * h)} units box",
+            f"region top_row block 0 {_f(Lx)} {_f(d + 0.25 * h)} {_f(d + 0.75 * h)} {_f(-0.5 * h)} {_f(0.5 * h)} units box",
+            "create_atoms 2 region bottom_row", "create_atoms 3 region top_row",
+            "group fluid type 1", "group bottom type 2", "group top type 3", "group walls type 2 3"]))
+        sc.setup.append(Part(f"particle properties: rho0 = {rho0:g} kg/m3, fluid packed {100 * s:g} % denser "
+                             "(sph encoding, viscometer cell)", [
+            f"set group all volume {_f(vol)}",
+            f"set group all smd/mass/density {_f(rho0)}",
+            f"set group fluid volume {_f(vol / (1 + s))}",
+            f"set group fluid diameter {_f(2 * kr)}",
+            f"set group walls diameter {_f(2 * r_contact)}",
+            f"set group all smd/contact/radius {_f(r_contact)}"]))
+        sc.pair.append(PairTerm("smd/ulsph", "*DENSITY_CONTINUITY *VELOCITY_GRADIENT *NO_GRADIENT_CORRECTION",
+                                [("1", "1", f"*COMMON {_f(rho0)} {_f(c0)} {_f(q1)} 1.0 0.0 *EOS_TAIT 7 *END")],
+                                origin="fluid-fluid SPH, Tait EOS + artificial viscosity q1 (sph encoding)"))
+        sc.pair.append(PairTerm("none", "", [("2*3", "2*3", "")], origin="walls do not interact with each other"))
+        sc.pair.append(PairTerm("smd/hertz", "1.0", [("1", "2*3", f"{E:.6g}")],
+                                origin=f"fluid-wall Hertz contacts, E = {E:.3g} Pa (viscometer cell)"))
+        sc.settings.append(Part("neighbours, communication, time step (planner)", [
+            "comm_modify vel yes",
+            f"neighbor {_f(0.3 * h)} bin", "neigh_modify every 5 delay 0 check yes",
+            f"timestep {step:.6g}  # limited by {pl.limiting}"]))
+        sc.computes.append(Part("measurement: density and y-binned chunks, one per fluid row (viscometer)", [
+            "compute rho fluid smd/rho",
+            "compute rho_mean fluid reduce ave c_rho",
+            f"compute layers fluid chunk/atom bin/1d y {_f(-0.5 * h)} {_f(h)} bound y {_f(-0.5 * h)} {_f(d + 0.5 * h)} units box"],
+            styles=[("compute", "smd/rho"), ("compute", "reduce"), ("compute", "chunk/atom")]))
+        sc.fixes.append(Part("integration: fluid updated-Lagrangian, walls rigid (viscometer cell)", [
+            "fix integrate_fluid fluid smd/integrate_ulsph",
+            "fix integrate_top top nve",
+            "fix rigid_walls walls setforce 0 0 0",
+            "velocity walls set 0 0 0 units box"],
+            styles=[("fix", "smd/integrate_ulsph"), ("fix", "nve"), ("fix", "setforce")]))
+        sc.outputs.append(Part("thermo output (watchdog reads positions directly)", [
+            "variable u_fluid equal vcm(fluid,x)",
+            "thermo_style custom step time ke c_rho_mean v_u_fluid",
+            "thermo_modify norm no lost error",
+            f"thermo {max(1, n_eq // 4)}"]))
+        sc.stages.append(Stage("equilibrate", n_eq, origin=f"walls at rest for {pr['equilibration_acoustic_times']:g} d/c0 "
+                               "(report §4.3: relax the packing against the walls)"))
+        sc.stages.append(Stage("shear", n_run, before=[
+            "reset_timestep 0",
+            f"velocity top set {U0:.6g} 0 0 units box",
+            f"fix profiles fluid ave/chunk 1 1 {nfreq} layers vx density/mass c_rho file profile.dat",
+            f"thermo {max(1, n_run // 10)}"],
+            after=["unfix profiles"],
+            origin=f"top wall at U0 from rest: start-up Couette, {n_frames} profiles",
+            styles=[("fix", "ave/chunk")]))
+        return sc
+
+    limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=max(c0, 20 * U0),
+                    rho_range=(0.5 * rho0, 2.0 * rho0), rho_compute="rho")
+    info = {"name": "sph", "mach": U0 / c0, "preset": preset_name, "nx": nx, "ny": ny + 1, "spacing": h,
+            "kernel_radius": kr, "contact_stiffness": E, "precompression": s, "n_equilibrate": n_eq,
+            "frame_every": nfreq, "planned_fourier": fo_plan}
+    return Setup(scene_for=scene_for, plan=pl, gap=d, wall_speed=U0, y_moving=d, solution=couette.velocity,
+                 profile_file="profile.dat", u_column="vx", density_column="c_rho", time_offset=0.0, step0=0,
+                 limits=limits, n_particles=n_fluid + n_wall, seeds=[int(seed)], nu_expected=nu,
+                 time_unit="s", length_unit="m", info=info)

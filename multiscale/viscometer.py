@@ -1,0 +1,460 @@
+"""The virtual Couette viscometer: protocol, estimators, result.
+
+The protocol (seed report §4.3) is the same for every framework: build the
+cell (walls or sliding periodic images), equilibrate, optionally pre-shear
+and quench, then start the moving wall and record ensemble-averaged
+velocity and density profiles across the gap at a few hundred times.  The
+framework supplies everything physics-specific through
+``framework.viscometer_setup(...)`` -> :class:`Setup` (the scene, the time
+step plan, the analytic solution that applies, the watchdog limits); this
+module never branches on the framework's name.
+
+Estimators (:mod:`multiscale.couette`):
+
+* ``nu_half`` -- from the half-time of the mid-plane velocity,
+  :math:`\\nu = Fo_{1/2} d^2 / t_{1/2}` with :math:`Fo_{1/2} = 0.0946869595678`;
+* ``nu_fit`` -- least squares of every recorded profile against the exact
+  solution, with a lag (time-shift) parameter, and its standard error;
+* ``profile_rms`` -- RMS of :math:`u^* - u^*_{exact}` at ``nu_fit``;
+* ``slip_top``/``slip_bottom`` -- from the steady part of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from multiscale import couette, engine, registry
+from multiscale.encoded import EncodedFluid
+from multiscale.errors import InputError, InstabilityError, ParameterError
+from multiscale.lammps_files import read_ave_chunk
+from multiscale.results import load_h5, provenance, save_h5
+from multiscale.scene import Scene
+from multiscale.timestep import Plan
+from multiscale.watchdog import Limits, Watchdog
+
+__all__ = ["Setup", "Viscometer", "ViscometerResult", "STEADY_FO"]
+
+STEADY_FO = 0.6          # t* beyond which the start-up transient is below 0.3 % (exp(-pi^2 t*))
+_HALF_FACTOR = 3.0       # also require t > 3 t_half (issue guidance)
+
+
+@dataclass
+class Setup:
+    """What a framework hands the viscometer (framework units throughout).
+
+    Attributes
+    ----------
+    scene_for : callable
+        ``scene_for(seed) -> Scene``, the full deck of one replica.
+    plan : Plan
+        Time step, limiting criterion, predicted cost.
+    gap, wall_speed : float
+        :math:`d` and :math:`U_0`.
+    y_moving : float
+        Box coordinate of the moving-wall plane; :math:`y^* = |y - y_{moving}|/d`.
+    solution : callable
+        ``solution(t_star, y_star)``: :func:`couette.velocity` for walls,
+        :func:`couette.velocity_lees_edwards` for sliding images.
+    profile_file : str
+        ``fix ave/chunk`` output of the measured stage (relative to the run dir).
+    u_column, density_column : str
+        Column names in *profile_file*.
+    time_offset : float
+        Subtracted from ``step*dt`` to get the time since the wall started
+        (includes half of the averaging window of each frame).
+    step0 : int
+        Step number at which the wall started.
+    limits : Limits
+        Watchdog thresholds.
+    n_particles : int
+    seeds : list of int
+        One seed per replica.
+    nu_expected : float
+        Predicted viscosity used to size the run.
+    time_unit, length_unit : str
+    info : dict
+        Anything else worth saving (geometry, presets).
+    """
+
+    scene_for: Callable[[int], Scene]
+    plan: Plan
+    gap: float
+    wall_speed: float
+    y_moving: float
+    solution: Callable = couette.velocity
+    profile_file: str = "profile.dat"
+    u_column: str = "vx"
+    density_column: str = "density/number"
+    time_offset: float = 0.0
+    step0: int = 0
+    limits: Limits = field(default_factory=Limits)
+    n_particles: int = 0
+    seeds: list = field(default_factory=lambda: [1])
+    nu_expected: float = float("nan")
+    time_unit: str = "s"
+    length_unit: str = "m"
+    info: dict = field(default_factory=dict)
+
+
+class _StopRun(Exception):
+    """Raised from the adaptive check to end the measured stage early."""
+
+
+@dataclass
+class ViscometerResult:
+    """The viscometer's answer and the data behind it.
+
+    Contract keys (``as_dict``): framework, fluid, params, nu_target, nu_half,
+    nu_fit, nu_fit_stderr, profile_rms, slip_top, slip_bottom, lag_time,
+    t_half, reynolds, mach, n_particles, n_steps, dt, wall_time, converged,
+    output.  Viscosities in m²/s (SPH) or reduced units (DPD; ``nu_si``
+    converts through the encoding's time unit).
+    """
+
+    framework: str
+    fluid: dict | None
+    params: dict
+    nu_target: float | None
+    nu_half: float
+    t_half: float
+    nu_fit: float
+    nu_fit_stderr: float
+    lag_time: float
+    profile_rms: float
+    slip_top: float
+    slip_bottom: float
+    reynolds: float
+    mach: float
+    n_particles: int
+    n_steps: int
+    dt: float
+    wall_time: float
+    converged: bool
+    t: np.ndarray
+    y_star: np.ndarray
+    u_star: np.ndarray
+    density: np.ndarray
+    gap: float
+    wall_speed: float
+    plan: dict
+    deck: str
+    solution_name: str
+    replicas: int
+    nu_replicas: list
+    output: str | None = None
+    plot_path: str | None = None
+    status: str = "completed"
+    notes: list = field(default_factory=list)
+    mapping: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)
+
+    _CONTRACT = ("framework", "fluid", "params", "nu_target", "nu_half", "nu_fit", "nu_fit_stderr", "profile_rms",
+                 "slip_top", "slip_bottom", "lag_time", "t_half", "reynolds", "mach", "n_particles", "n_steps", "dt",
+                 "wall_time", "converged", "output")
+
+    @property
+    def solution(self):
+        return getattr(couette, self.solution_name)
+
+    @property
+    def nu_si(self) -> float | None:
+        """nu_fit in m²/s (DPD: through the viscosity-mapped time unit)."""
+        if "length_unit_m" in self.mapping and "time_unit_s" in self.mapping:
+            return self.nu_fit * self.mapping["length_unit_m"] ** 2 / self.mapping["time_unit_s"]
+        return self.nu_fit if not self.mapping else None
+
+    def as_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in self._CONTRACT}
+        d.update({"plot": self.plot_path, "status": self.status, "replicas": self.replicas,
+                  "nu_replicas": list(self.nu_replicas), "nu_si": self.nu_si,
+                  "limiting_criterion": self.plan.get("limiting"), "predicted_wall_time": self.plan.get("predicted_wall_time"),
+                  "notes": list(self.notes), **self.extra})
+        return d
+
+    def analytic(self, nu: float | None = None) -> np.ndarray:
+        """Exact u* at the recorded (t, y*) for *nu* (default ``nu_fit``, with the lag)."""
+        nu = self.nu_fit if nu is None else nu
+        ts = np.clip(self.t - self.lag_time, 0.0, None) * nu / self.gap ** 2
+        return self.solution(ts[:, None], self.y_star[None, :])
+
+    # ---------------------------------------------------------------- output
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write profiles, exact profiles, parameters, plan, deck and provenance to HDF5 (atomically)."""
+        data = {
+            "result": {k: v for k, v in self.as_dict().items() if k not in ("params", "fluid")},
+            "params": self.params,
+            "fluid": self.fluid or {},
+            "mapping": self.mapping,
+            "profiles": {"t": self.t, "y_star": self.y_star, "u_star": self.u_star, "density": self.density,
+                         "u_star_exact": self.analytic() if len(self.t) else np.zeros((0, len(self.y_star)))},
+            "plan": self.plan,
+            "deck": {"text": self.deck},
+        }
+        return save_h5(path, data, provenance=provenance(seeds=self.extra.get("seeds"), framework=self.framework,
+                                                        wall_time=self.wall_time, deck=self.deck))
+
+    @classmethod
+    def load(cls, path) -> dict:
+        return load_h5(path)
+
+    def plot(self, ax=None, path: str | os.PathLike | None = None):
+        """Figs. 12/16 of the report: profiles vs exact at several times; mid-plane u*(t).
+
+        Returns the Axes (two of them when *ax* is None: profiles, mid-plane).
+        """
+        from multiscale.plotting import viscometer_figure
+
+        axes = viscometer_figure(self, ax=ax)
+        if path is not None:
+            axes[0].figure.savefig(path, dpi=120, bbox_inches="tight")
+        return axes
+
+
+class Viscometer:
+    """Virtual Couette viscometer for any registered framework.
+
+    Parameters
+    ----------
+    encoded : EncodedFluid
+        From :func:`multiscale.generic` (or ``--params``).
+    gap : float, optional
+        Wall distance :math:`d` (m for SPH; rc for DPD). Default: the preset's.
+    wall_speed : float, optional
+        :math:`U_0` (m/s; rc/τ). Default: the preset's.
+    preset : {"quick", "reference"}
+    seed : int
+    np : int
+        MPI ranks per run (``mpiexec -n``); 1 runs in-process.
+    tolerance : float
+        Relative standard error of ``nu_fit`` at which the run may stop.
+    duration : float, optional
+        Length of the measured stage in Fourier numbers (default: until steady).
+    dt : float, optional
+        Force the time step (the planner's choice is reported beside it).
+    max_wall_time : float, optional
+        Refuse runs predicted to take longer (seconds).
+    workdir : path, optional
+        Where LAMMPS runs; a temporary directory by default.
+    progress : bool
+        Show tqdm bars.
+    options : dict
+        Framework-specific cell options (e.g. ``replicas`` for DPD, ``geometry``).
+    """
+
+    def __init__(self, encoded: EncodedFluid, gap: float | None = None, wall_speed: float | None = None, *,
+                 preset: str = "quick", seed: int = 1, np: int = 1, tolerance: float = 0.02,
+                 duration: float | None = None, dt: float | None = None, max_wall_time: float | None = None,
+                 workdir: str | os.PathLike | None = None, progress: bool = False, adaptive: bool = True,
+                 **options):
+        if not isinstance(encoded, EncodedFluid):
+            raise ParameterError("Viscometer needs an EncodedFluid: use multiscale.generic(fluid, framework=...)")
+        if np < 1:
+            raise ParameterError(f"--np must be >= 1, got {np}")
+        if not (0 < tolerance < 1):
+            raise ParameterError(f"tolerance must be in (0, 1), got {tolerance}")
+        self.encoded = encoded
+        self.framework = registry.get(encoded.framework)
+        self.np = int(np)
+        self.tolerance = tolerance
+        self.adaptive = adaptive and self.np == 1
+        self.progress = progress
+        self.workdir = Path(workdir) if workdir else None
+        self.setup: Setup = self.framework.viscometer_setup(
+            encoded, gap=gap, wall_speed=wall_speed, preset=preset, seed=seed, duration=duration, dt=dt,
+            np=self.np, max_wall_time=max_wall_time, **options)
+
+    # ----------------------------------------------------------------- export
+    def export(self, directory: str | os.PathLike) -> Path:
+        """Write ``in.lammps`` (+ data files) runnable with plain ``lmp -in in.lammps``."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        scene = self.setup.scene_for(self.setup.seeds[0])
+        for name, text in scene.files.items():
+            (directory / name).write_text(text)
+        (directory / "in.lammps").write_text(scene.render())
+        return directory / "in.lammps"
+
+    # -------------------------------------------------------------------- run
+    def run(self, out: str | os.PathLike | None = None, plot: bool = True) -> ViscometerResult:
+        """Run every replica, estimate ν, and (with *out*) write ``viscometer.h5`` + ``viscometer.png``."""
+        import tempfile
+
+        st = self.setup
+        t_start = time.perf_counter()
+        base = self.workdir or Path(tempfile.mkdtemp(prefix="multiscale-visc-"))
+        frames: list[dict] = []
+        decks: list[str] = []
+        steps_done = 0
+        status, error = "completed", None
+        try:
+            for k, seed in enumerate(st.seeds):
+                scene = st.scene_for(seed)
+                deck = scene.render()
+                decks.append(deck)
+                rundir = base / f"replica_{k}"
+                watchdog = Watchdog(st.limits)
+                check = self._adaptive_check(rundir, watchdog) if (self.adaptive and len(st.seeds) == 1) else watchdog
+                try:
+                    res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check,
+                                          files=scene.files, desc=f"{st.info.get('name', 'viscometer')} {k + 1}/{len(st.seeds)}")
+                    steps_done += res.steps
+                except _StopRun as stop:
+                    steps_done += int(stop.args[0]) if stop.args else 0
+                frames.append(self._read_profiles(rundir))
+        except InstabilityError as exc:
+            status, error = "unstable", exc
+        except KeyboardInterrupt as exc:
+            status, error = "interrupted", exc
+        try:
+            if not frames and (base / f"replica_{len(frames)}" / st.profile_file).exists():
+                frames.append(self._read_profiles(base / f"replica_{len(frames)}"))
+            if status != "completed" and error is not None:
+                partial = [f for f in frames if len(f["t"])]
+                if not partial:
+                    part = base / f"replica_{len(frames)}"
+                    if (part / st.profile_file).exists():
+                        partial = [self._read_profiles(part)]
+                frames = partial
+            result = self._estimate(frames, decks, steps_done, time.perf_counter() - t_start, status)
+        finally:
+            if self.workdir is None:
+                shutil.rmtree(base, ignore_errors=True)
+        if out is not None:
+            out = Path(out)
+            name = "viscometer.h5" if status == "completed" else f"viscometer.{status}.h5"
+            result.output = str(out / name)
+            if plot and len(result.t) > 2:
+                from multiscale.results import atomic_path
+
+                result.plot_path = str(out / name.replace(".h5", ".png"))
+                out.mkdir(parents=True, exist_ok=True)
+                with atomic_path(result.plot_path, suffix=".png") as tmp:
+                    result.plot(path=tmp)
+            result.save(result.output)
+        if error is not None:
+            if isinstance(error, InstabilityError):
+                error.partial_output = result.output
+                raise error
+            raise error
+        return result
+
+    def _adaptive_check(self, rundir: Path, watchdog: Watchdog):
+        st = self.setup
+        state = {"next": 0}
+
+        def check(lmp, step):
+            watchdog(lmp, step)
+            if lmp is None or step <= st.step0:
+                return
+            # look at the profiles every ~5 % of the planned stage
+            if step < state["next"]:
+                return
+            state["next"] = step + max(1, st.plan.steps // 20)
+            try:
+                fr = self._read_profiles(rundir)
+            except Exception:
+                return
+            if len(fr["t"]) < 20:
+                return
+            try:
+                fit = couette.fit_profiles(fr["t"], fr["y_star"] * st.gap, fr["u"], st.gap, st.wall_speed,
+                                           lag=True, solution=st.solution)
+            except Exception:
+                return
+            fo_end = fit.nu * (fr["t"][-1] - fit.lag_time) / st.gap ** 2
+            t_half = couette.half_time_constant(st.solution) * st.gap ** 2 / fit.nu
+            if fo_end >= STEADY_FO and fr["t"][-1] > _HALF_FACTOR * t_half and fit.nu_stderr < self.tolerance * fit.nu:
+                raise _StopRun(step)
+
+        return check
+
+    def _read_profiles(self, rundir: Path) -> dict:
+        st = self.setup
+        raw = read_ave_chunk(rundir / st.profile_file)
+        cols = raw["columns"]
+        if not len(raw["steps"]):
+            return {"t": np.zeros(0), "y_star": np.zeros(0), "u": np.zeros((0, 0)), "rho": np.zeros((0, 0))}
+        data = raw["data"]
+        y = data[0, :, cols.index("Coord1")]
+        ystar = np.abs(y - st.y_moving) / st.gap
+        order = np.argsort(ystar)
+        u = data[:, order, cols.index(st.u_column)]
+        rho = data[:, order, cols.index(st.density_column)] if st.density_column in cols else np.full_like(u, np.nan)
+        t = (raw["steps"] - st.step0) * st.plan.dt - st.time_offset
+        keep = t > 0
+        return {"t": t[keep], "y_star": ystar[order], "u": u[keep], "rho": rho[keep]}
+
+    def _estimate(self, frames: list[dict], decks: list[str], steps: int, wall: float, status: str) -> ViscometerResult:
+        st = self.setup
+        enc = self.encoded
+        nan = float("nan")
+        n = min((len(f["t"]) for f in frames), default=0)
+        notes: list[str] = list(st.plan.notes)
+        nu_reps = []
+        if n >= 5:
+            t = frames[0]["t"][:n]
+            y_star = frames[0]["y_star"]
+            u = np.mean([f["u"][:n] for f in frames], axis=0)
+            rho = np.mean([f["rho"][:n] for f in frames], axis=0)
+            for f in frames if len(frames) > 1 else []:
+                try:
+                    nu_reps.append(couette.fit_profiles(f["t"][:n], y_star * st.gap, f["u"][:n], st.gap, st.wall_speed,
+                                                        lag=True, solution=st.solution).nu)
+                except Exception:
+                    nu_reps.append(nan)
+        else:
+            t, y_star = np.zeros(0), (frames[0]["y_star"] if frames else np.zeros(0))
+            u = rho = np.zeros((0, len(y_star)))
+        nu_half = t_half = nu_fit = nu_err = lag = rms = slip_t = slip_b = nan
+        converged = False
+        if n >= 5:
+            half_y = getattr(st.solution, "half_point", 0.5)
+            u_mid = np.array([np.interp(half_y, y_star, row) for row in u])
+            try:
+                nu_half, t_half = couette.nu_from_half_time(t, u_mid, st.gap, st.wall_speed, solution=st.solution)
+            except ParameterError as exc:
+                notes.append(f"half-time estimator: {exc}")
+            try:
+                fit = couette.fit_profiles(t, y_star * st.gap, u, st.gap, st.wall_speed, lag=True, solution=st.solution)
+                nu_fit, lag, rms = fit.nu, fit.lag_time, fit.rms
+                nu_err = fit.nu_stderr
+                if len(nu_reps) > 1 and np.all(np.isfinite(nu_reps)):
+                    # replicas are independent: their spread is the honest error bar
+                    nu_err = max(nu_err, float(np.std(nu_reps, ddof=1) / math.sqrt(len(nu_reps))))
+                fo = np.clip(t - lag, 0, None) * nu_fit / st.gap ** 2
+                steady = fo >= 0.5
+                if steady.sum() >= 3:
+                    slip = couette.steady_slip(y_star * st.gap, u[steady].mean(axis=0), st.gap, st.wall_speed,
+                                               solution=st.solution)
+                    slip_t, slip_b = slip.slip_top, slip.slip_bottom
+                else:
+                    notes.append(f"run ended at t* = {fo[-1]:.2f} < 0.5: no steady part for the slip")
+                converged = bool(fo[-1] >= STEADY_FO * 0.95 and nu_err < self.tolerance * nu_fit and status == "completed")
+                if not converged and status == "completed":
+                    notes.append(f"not converged: t* reached {fo[-1]:.2f} (need {STEADY_FO}), "
+                                 f"stderr/nu = {nu_err / nu_fit:.3g} (tolerance {self.tolerance}); "
+                                 "rerun with a longer --duration or more replicas")
+            except ParameterError as exc:
+                notes.append(f"profile fit: {exc}")
+        nu_ref = nu_fit if math.isfinite(nu_fit) else st.nu_expected
+        params = {k: v for k, v in enc.params.items() if v is not None}
+        return ViscometerResult(
+            framework=enc.framework, fluid=enc.fluid.as_dict() if enc.fluid else None, params=params,
+            nu_target=enc.nu_target, nu_half=nu_half, t_half=t_half, nu_fit=nu_fit, nu_fit_stderr=nu_err,
+            lag_time=lag, profile_rms=rms, slip_top=slip_t, slip_bottom=slip_b,
+            reynolds=st.wall_speed * st.gap / nu_ref if nu_ref and math.isfinite(nu_ref) else nan,
+            mach=st.info.get("mach", nan), n_particles=st.n_particles, n_steps=int(steps), dt=st.plan.dt,
+            wall_time=wall, converged=converged, t=t, y_star=y_star, u_star=u / st.wall_speed, density=rho,
+            gap=st.gap, wall_speed=st.wall_speed, plan=st.plan.as_dict(), deck=decks[0] if decks else "",
+            solution_name=st.solution.__name__, replicas=len(frames), nu_replicas=nu_reps, status=status,
+            notes=notes, mapping=dict(enc.mapping),
+            extra={"seeds": list(st.seeds[:max(1, len(frames))]), "time_unit": st.time_unit,
+                   "length_unit": st.length_unit, **st.info})

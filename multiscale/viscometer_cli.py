@@ -1,0 +1,121 @@
+"""``multiscale viscometer``: the command-line face of :class:`multiscale.viscometer.Viscometer`."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+from multiscale.errors import FileFormatError, InputError, MissingFileError
+
+__all__ = ["add_subcommands", "read_params_file"]
+
+
+def read_params_file(path: str) -> dict:
+    """Parse a TOML or JSON parameter file as data (never evaluated)."""
+    p = Path(path)
+    if not p.is_file():
+        raise MissingFileError(f"--params {path}: no such file; give a TOML or JSON file of encoded parameters")
+    text = p.read_text()
+    try:
+        if p.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            data = tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise FileFormatError(f"--params {path}: not valid {'JSON' if p.suffix.lower() == '.json' else 'TOML'} "
+                              f"({str(exc).splitlines()[0]}); fix the file") from None
+    if not isinstance(data, dict):
+        raise FileFormatError(f"--params {path}: expected a table of key = value pairs")
+    return data
+
+
+def _positive(name):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise InputError(f"{name} must be a number, got {text!r}") from None
+        if not v > 0 or v != v or v == float("inf"):
+            raise InputError(f"{name} must be positive and finite, got {text!r}")
+        return v
+    return conv
+
+
+def _encoded_from_args(args):
+    from multiscale.cli import _encode_options, _fluid_from_args
+    from multiscale.generic import generic
+
+    fluid = _fluid_from_args(args)
+    if args.params:
+        return generic(fluid, framework=args.framework, params=read_params_file(args.params),
+                       **{k: v for k, v in _encode_options(args).items() if k != "resolution"})
+    if fluid is None:
+        raise InputError("viscometer needs --fluid NAME, --density RHO --viscosity NU, or --params FILE")
+    opts = _encode_options(args)
+    return generic(fluid, framework=args.framework, preset=args.preset, **opts)
+
+
+def _cmd_viscometer(args) -> int:
+    from multiscale.cli import print_json
+    from multiscale.viscometer import Viscometer
+
+    enc = _encoded_from_args(args)
+    visc = Viscometer(enc, gap=args.gap, wall_speed=args.wall_speed, preset=args.preset, seed=args.seed,
+                      np=args.np, tolerance=args.tolerance, duration=args.duration, dt=args.dt,
+                      max_wall_time=args.max_wall_time, progress=not args.json and not args.quiet,
+                      **({"replicas": args.replicas} if args.replicas else {}),
+                      **({"geometry": args.geometry} if args.geometry else {}))
+    if args.export:
+        deck = visc.export(args.export)
+        if args.json:
+            print_json({"exported": str(deck), "plan": visc.setup.plan.as_dict()})
+        else:
+            print(f"wrote {deck} ({visc.setup.plan.summary()}); run it with: lmp -in in.lammps")
+        if not args.out:
+            return 0
+    res = visc.run(out=args.out or None)
+    if args.json:
+        print_json(res.as_dict())
+    else:
+        unit = "m^2/s" if enc.framework == "sph" else "rc^2/tau"
+        print(f"{res.framework} viscometer: {res.n_particles} particles, {res.n_steps} steps of dt = {res.dt:.3g} "
+              f"({res.plan['limiting']}), {res.wall_time:.1f} s")
+        if res.nu_target is not None:
+            print(f"  nu_target   = {res.nu_target:.4g} {unit}")
+        print(f"  nu_half     = {res.nu_half:.4g} {unit}  (t_half = {res.t_half:.4g})")
+        print(f"  nu_fit      = {res.nu_fit:.4g} ± {res.nu_fit_stderr:.2g} {unit}  (lag {res.lag_time:.3g})")
+        if res.nu_si is not None and enc.framework != "sph":
+            print(f"  nu (SI)     = {res.nu_si:.4g} m^2/s")
+        print(f"  profile_rms = {res.profile_rms:.3g}, slip top/bottom = {res.slip_top:.3g}/{res.slip_bottom:.3g}, "
+              f"Re = {res.reynolds:.3g}, Ma = {res.mach:.3g}, converged = {res.converged}")
+        for n in res.notes:
+            print(f"  note: {n}")
+        if res.output:
+            print(f"  wrote {res.output}" + (f" and {res.plot_path}" if res.plot_path else ""))
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    from multiscale.cli import _add_fluid_args
+
+    p = sub.add_parser("viscometer", help="run the virtual Couette viscometer on an encoded fluid")
+    p.add_argument("framework")
+    _add_fluid_args(p, with_params=True)
+    p.add_argument("--preset", choices=("quick", "reference"), default="quick")
+    p.add_argument("--gap", type=_positive("--gap"), help="wall distance d (m for sph, rc for dpd)")
+    p.add_argument("--wall-speed", dest="wall_speed", type=_positive("--wall-speed"), help="U0 (m/s; rc/tau for dpd)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per run (mpiexec -n N)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--replicas", type=int, help="independent replicas (seeds) to average (dpd default 4)")
+    p.add_argument("--geometry", choices=("walls", "lees-edwards"), help="shear cell (dpd)")
+    p.add_argument("--tolerance", type=_positive("--tolerance"), default=0.02, help="relative stderr of nu_fit to stop at")
+    p.add_argument("--duration", type=_positive("--duration"), help="measured stage length in Fourier numbers")
+    p.add_argument("--dt", type=_positive("--dt"), help="force the time step (the planner's is reported)")
+    p.add_argument("--max-wall-time", dest="max_wall_time", type=_positive("--max-wall-time"),
+                   help="refuse runs predicted to take longer (s)")
+    p.add_argument("--out", metavar="DIR", help="write viscometer.h5 and viscometer.png here")
+    p.add_argument("--export", metavar="DIR", help="write in.lammps (+ data) for plain lmp -in and stop")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=_cmd_viscometer)
