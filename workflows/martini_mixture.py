@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 import tomllib
@@ -100,8 +99,10 @@ def build_deck(n_beads, x_solute, temperature, box_A, seed, equil_steps,
         f"fix prod all nvt temp {temperature} {temperature} 1000.0",
         f"run {max(1000, equil_steps // 5)}",
         "reset_timestep 0",
-        f"dump traj all xtc {every} {xtc_name}",
-        "dump_modify traj sort id precision 1000",
+        # LAMMPS' own `dump xtc` (this wheel) loses its last buffered frames
+        # (the file is not flushed on undump), so write text and convert.
+        f"dump traj all custom {every} {Path(xtc_name).with_suffix('.lammpstrj').name} id x y z",
+        "dump_modify traj sort id format float %.4f",
         f"run {prod_steps}",
         "undump traj",
     ]
@@ -109,33 +110,15 @@ def build_deck(n_beads, x_solute, temperature, box_A, seed, equil_steps,
 
 
 def _run_lammps(deck, workdir):
-    """Run the deck in-process and return the final box length (Å) and types.
+    """Run the deck with the project's engine; return the production thermo block."""
+    from multiscale.engine import run_deck
 
-    TODO(lead): swap for ``multiscale.engine.run_deck`` once it exists.
-    """
-    import ctypes
-
-    ctypes.CDLL(os.path.join(sys.prefix, "lib", "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
-    from lammps import lammps
-
-    cwd = os.getcwd()
-    os.chdir(workdir)
-    try:
-        lmp = lammps(cmdargs=["-log", "log.lammps", "-screen", "none"])
-        lmp.commands_string(deck)
-        boxlo, boxhi = lmp.extract_box()[:2]
-        n = lmp.get_natoms()
-        types = np.array(lmp.numpy.extract_atom("type")[:n], copy=True)
-        ids = np.array(lmp.numpy.extract_atom("id")[:n], copy=True)
-        lmp.close()
-    finally:
-        os.chdir(cwd)
-    order = np.argsort(ids)
-    return np.asarray(boxhi) - np.asarray(boxlo), types[order]
+    res = run_deck(deck, workdir, np=1)
+    return res
 
 
-def write_gro(path, xtc_path, types, names=("W", "P1"), resnames=("W", "ALC")):
-    """Write a GRO topology matching the xtc (first frame coordinates)."""
+def _topology(types, names=("W", "P1"), resnames=("W", "ALC")):
+    """Empty Universe with one residue per bead, named by bead type."""
     import MDAnalysis as mda
 
     n = len(types)
@@ -145,13 +128,28 @@ def write_gro(path, xtc_path, types, names=("W", "P1"), resnames=("W", "ALC")):
     u.add_TopologyAttr("types", np.array(names, dtype=object)[t])
     u.add_TopologyAttr("resnames", np.array(resnames, dtype=object)[t])
     u.add_TopologyAttr("resids", np.arange(1, n + 1))
-    from MDAnalysis.coordinates.XTC import XTCReader
+    return u
 
-    with XTCReader(str(xtc_path)) as rd:
-        ts = rd[0]
-        u.atoms.positions = ts.positions
-        u.dimensions = ts.dimensions
-    u.atoms.write(str(path))
+
+def convert_dump(dump_path, xtc_path, gro_path, types, frame_dt_ps):
+    """Convert the LAMMPS text dump (real units, Å) to .xtc (nm, ps) and a .gro.
+
+    The .gro holds the first frame; MDAnalysis converts Å to nm on writing.
+    """
+    import MDAnalysis as mda
+    from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+    u = _topology(types)
+    reader = DumpReader(str(dump_path))
+    with mda.Writer(str(xtc_path), n_atoms=len(types)) as w:
+        for k, ts in enumerate(reader):
+            u.atoms.positions = ts.positions
+            u.dimensions = ts.dimensions
+            u.trajectory.ts.time = k * frame_dt_ps
+            if k == 0:
+                u.atoms.write(str(gro_path))
+            w.write(u.atoms)
+    reader.close()
 
 
 def main(argv=None):
@@ -167,6 +165,8 @@ def main(argv=None):
     p.add_argument("--out", default=str(ROOT / "data"))
     p.add_argument("--name", default="martini_mixture")
     a = p.parse_args(argv)
+    if str(ROOT) not in sys.path:  # run from a checkout without installing
+        sys.path.insert(0, str(ROOT))
 
     out = Path(a.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -176,11 +176,19 @@ def main(argv=None):
                                 a.equil_steps, a.frames * a.every, a.every, str(xtc))
     (out / f"{a.name}.in.lammps").write_text(deck)
     t0 = time.perf_counter()
-    box, types = _run_lammps(deck, out)
+    res = _run_lammps(deck, out)
     wall = time.perf_counter() - t0
-    write_gro(out / f"{a.name}.gro", xtc, types)
+    # create_atoms numbers atoms consecutively: ids 1..n1 are P4, the rest P1
+    types = np.r_[np.ones(n1, dtype=int), np.full(n2, 2)]
+    dump = xtc.with_suffix(".lammpstrj")
+    convert_dump(dump, xtc, out / f"{a.name}.gro", types, a.every * 0.02)
+    dump.unlink()
+    prod = res.thermo[-1]
+    box = np.full(3, np.cbrt(float(np.mean(prod["Volume"]))))
     info = {"n_beads": a.n_beads, "n_P4": n1, "n_P1": n2, "temperature_K": a.temperature,
             "box_nm": (box / 10).tolist(), "frames": a.frames + 1,
+            "density_g_cm3": float(np.mean(prod["Density"])),
+            "temperature_mean_K": float(np.mean(prod["Temp"])),
             "frame_interval_ps": a.every * 0.02, "wall_time_s": round(wall, 1),
             "xtc_bytes": xtc.stat().st_size}
     print(json.dumps(info, indent=1))

@@ -21,7 +21,7 @@ last fluid rows, d.
 Time-step criteria (framework time unit: s):
 
 * CFL: :math:`\\Delta t \\le 0.25\\, h/(c_0 + U_0)`;
-* viscous: :math:`\\Delta t \\le 0.125\\, h^2/\\nu`;
+* viscous: :math:`\\Delta t \\le 0.0625\\, h^2/\\nu` (half the usual 0.125, measured);
 * Hertz contact: :math:`\\Delta t \\le 0.2 \\sqrt{m/k}` with the contact
   stiffness :math:`k = \\tfrac{3}{2} \\cdot \\tfrac{16}{15} E \\sqrt{\\delta r_g}`
   at the equilibrium overlap :math:`\\delta` under the Tait pressure.
@@ -42,6 +42,11 @@ from multiscale.watchdog import Limits
 __all__ = ["presets", "criteria", "build_setup"]
 
 _HERTZ_PREFACTOR = 16.0 / 15.0
+# The usual 0.125 h^2/nu (PySPH, Morris 1997) is not enough for smd/ulsph's
+# artificial viscosity with a 2.5 h pair support: measured on the quick cell
+# with nu = 5.2e-5 m2/s, dt = 0.125 h^2/nu blew up in 100 steps while
+# 0.083 h^2/nu ran stably; 0.0625 keeps a margin.
+VISCOUS_COEFFICIENT = 0.0625
 
 
 def presets() -> dict:
@@ -75,7 +80,8 @@ def criteria(h: float, rho0: float, c0: float, U0: float, nu: float, E: float, p
     ct = contact(h, rho0, c0, E, precompression)
     return [
         Criterion("cfl", 0.25 * h / (c0 + U0), f"0.25 h/(c0+U0) = 0.25*{h:.3g}/({c0:.3g}+{U0:.3g})"),
-        Criterion("viscous", 0.125 * h * h / nu, f"0.125 h^2/nu = 0.125*{h:.3g}^2/{nu:.3g}"),
+        Criterion("viscous", VISCOUS_COEFFICIENT * h * h / nu,
+                  f"{VISCOUS_COEFFICIENT} h^2/nu = {VISCOUS_COEFFICIENT}*{h:.3g}^2/{nu:.3g}"),
         Criterion("hertz_contact", 0.2 * math.sqrt(m / ct["stiffness"]),
                   f"0.2 sqrt(m/k), m = {m:.3g}, k = {ct['stiffness']:.3g} (E = {E:.3g} Pa, overlap {ct['overlap']:.3g} m)"),
     ]
