@@ -30,7 +30,10 @@ from multiscale.frameworks.base import FrameworkBase, Spec
 __all__ = ["SPH", "FRAMEWORK", "viscosity_model"]
 
 TAIT_EXPONENT = 7
-MACH_MAX = 0.3
+MACH_MAX = 0.3       # beyond this the fluid is not weakly compressible: refused
+MACH_TARGET = 0.1    # report §3.2 (Morris): c0 >= U0 / 0.1
+RE_TARGET = 0.05     # report §5.4: an optimal viscometer has Re << 0.1
+Q1_CENTRE = 10.0     # default q1 when the model gives no centre of its calibrated range
 
 
 def viscosity_model(dimension: int = 2) -> dict:
@@ -69,7 +72,7 @@ class SPH(FrameworkBase):
         "dimension": Spec("-", default=2, kind=int, low=1, high=3),
         "gap": Spec("m", default=1e-3),
         "wall_speed": Spec("m/s", default=1e-3),
-        "c0": Spec("m/s", default=0.2),
+        "c0": Spec("m/s", default=None),
         "mach": Spec("-", default=None, high=MACH_MAX),
         "q1": Spec("-", default=None),
         "preset": Spec("-", default="quick", kind=str),
@@ -77,19 +80,45 @@ class SPH(FrameworkBase):
     KERNEL_FACTOR = 1.25   # kernel radius / spacing (pair support 2.5 h)
 
     def encode(self, fluid: Fluid, **options) -> EncodedFluid:
+        """Choose spacing, c0 and q1 so the SPH fluid has the fluid's ν (closed-loop encoding).
+
+        The wall speed defaults to the preset's, lowered if needed so that
+        :math:`Re = U_0 d/\\nu \\le` ``RE_TARGET`` (report §5.4: Re << 0.1).  Unless
+        given, ``q1`` is set to the centre of the viscosity model's calibrated
+        range and ``c0`` follows from :math:`\\nu = C q_1 c_0 h`; ``c0`` is kept
+        above :math:`U_0/Ma_{target}` (Ma ≈ 0.1, report §3.2), ``q1`` then adapts.
+        """
         from multiscale.frameworks.sph_viscometer import preset
 
         o = self.options(**options)
         pr = preset(o["preset"])
-        for key in ("resolution", "gap", "wall_speed", "c0"):
-            if key not in options or options[key] is None:
-                o[key] = pr.get(key, o[key])
+        given = {k for k, v in options.items() if v is not None}
+        for key in ("resolution", "gap", "q1", "c0"):
+            if key not in given and key in pr:
+                o[key] = pr[key]
+                given.add(key) if key in ("q1", "c0") else None
         if o["resolution"] < 5:
             raise ParameterError(f"resolution {o['resolution']} is too coarse: use at least 5 particles across the gap")
-        h = o["gap"] / o["resolution"]
-        c0 = o["wall_speed"] / o["mach"] if o.get("mach") else o["c0"]
+        nu, d = fluid.kinematic_viscosity, o["gap"]
+        h = d / o["resolution"]
         model = viscosity_model(o["dimension"])
-        q1 = o["q1"] or fluid.kinematic_viscosity / (model["C"] * c0 * h)
+        C = model["C"]
+        if "wall_speed" not in given:
+            o["wall_speed"] = min(pr["wall_speed"], RE_TARGET * nu / d)
+        U0 = o["wall_speed"]
+        c0_floor = U0 / MACH_TARGET
+        if o.get("mach"):
+            c0 = U0 / o["mach"]
+            q1 = o["q1"] if "q1" in given else nu / (C * c0 * h)
+        elif "c0" in given:
+            c0 = o["c0"]
+            q1 = o["q1"] if "q1" in given else nu / (C * c0 * h)
+        else:
+            q1 = o["q1"] if "q1" in given else model.get("q1_centre", Q1_CENTRE)
+            c0 = nu / (C * q1 * h)
+            if c0 < c0_floor:
+                c0 = c0_floor
+                q1 = nu / (C * c0 * h)
         params = {"density": fluid.density, "c0": c0, "q1": q1, "spacing": h,
                   "kernel_radius": self.KERNEL_FACTOR * h, "contact_stiffness": None}
         return self._finish(params, fluid, o, model)
