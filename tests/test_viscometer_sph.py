@@ -40,7 +40,7 @@ def test_quick_preset_meets_acceptance(quick_oil):
     assert abs(res["nu_half"] - res["nu_fit"]) / res["nu_fit"] < 0.10
     assert res["profile_rms"] < 0.05
     assert abs(res["slip_top"]) < 0.05 and abs(res["slip_bottom"]) < 0.05
-    assert res["mach"] == pytest.approx(1e-3 / 0.2)
+    assert res["mach"] == pytest.approx(1e-3 / res["params"]["c0"], rel=1e-9) and res["mach"] <= 0.1
     assert res["reynolds"] == pytest.approx(1e-3 * 1e-3 / res["nu_fit"], rel=1e-9)
 
 

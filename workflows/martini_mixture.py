@@ -140,7 +140,7 @@ def convert_dump(dump_path, xtc_path, gro_path, types, frame_dt_ps):
     from MDAnalysis.coordinates.LAMMPS import DumpReader
 
     u = _topology(types)
-    reader = DumpReader(str(dump_path))
+    reader = DumpReader(str(dump_path), dt=frame_dt_ps)
     with mda.Writer(str(xtc_path), n_atoms=len(types)) as w:
         for k, ts in enumerate(reader):
             u.atoms.positions = ts.positions
