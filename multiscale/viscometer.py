@@ -267,6 +267,9 @@ class Viscometer:
         self.adaptive = adaptive and self.np == 1
         self.progress = progress
         self.workdir = Path(workdir) if workdir else None
+        self._reversal: list[float] = []
+        if options.get("reversal"):
+            self.adaptive = False  # the reverse stage must follow a full forward stage
         self.setup: Setup = self.framework.viscometer_setup(
             encoded, gap=gap, wall_speed=wall_speed, preset=preset, seed=seed, duration=duration, dt=dt,
             np=self.np, max_wall_time=max_wall_time, **options)
@@ -306,6 +309,9 @@ class Viscometer:
                     res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check,
                                           files=scene.files, desc=f"{st.info.get('name', 'viscometer')} {k + 1}/{len(st.seeds)}")
                     steps_done += res.steps
+                    last = res.thermo[-1] if res.thermo else None
+                    if last is not None and "c_reversal_residual" in (last.dtype.names or ()):
+                        self._reversal.append(float(last["c_reversal_residual"][-1]))
                 except _StopRun as stop:
                     steps_done += int(stop.args[0]) if stop.args else 0
                 frames.append(self._read_profiles(rundir))
@@ -324,6 +330,9 @@ class Viscometer:
                         partial = [self._read_profiles(part)]
                 frames = partial
             result = self._estimate(frames, decks, steps_done, time.perf_counter() - t_start, status)
+            if self._reversal:
+                h = st.info.get("spacing", st.gap)
+                result.extra["reversal_residual_over_spacing"] = float(np.mean(self._reversal)) / h
         finally:
             if self.workdir is None:
                 shutil.rmtree(base, ignore_errors=True)

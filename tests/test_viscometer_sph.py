@@ -96,3 +96,13 @@ def test_viscosity_linear_in_q1():
     slope, icpt = np.polyfit(q1s, nus, 1)
     r2 = 1 - np.sum((nus - (slope * q1s + icpt)) ** 2) / np.sum((nus - nus.mean()) ** 2)
     assert r2 >= 0.98, (nus, r2)
+
+
+def test_reversing_the_wall_brings_particles_back():
+    """Stokes flow is reversible: shear forward, reverse for as long, particles return (report §5.1)."""
+    enc = ms.generic(ms.Fluid(name="t", density=1000, kinematic_viscosity=2e-5), framework="sph")
+    res = Viscometer(enc, reversal=True, duration=0.8).run()
+    travel_top = res.wall_speed * res.t[-1] / enc.params["spacing"]  # how far the top row went, in spacings
+    residual = res.extra["reversal_residual_over_spacing"]
+    assert travel_top > 0.5
+    assert residual < 0.1 * travel_top, (residual, travel_top)

@@ -93,7 +93,7 @@ def _f(x: float) -> str:
 
 def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, duration=None, dt=None,
                 np=1, max_wall_time=None, length_ratio=None, contact_stiffness=None, precompression=None,
-                frames=None):
+                frames=None, reversal=False):
     """The viscometer :class:`~multiscale.viscometer.Setup` of an SPH-encoded fluid."""
     from multiscale.viscometer import Setup
 
@@ -128,6 +128,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         n_eq = int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
         nfreq = max(1, int(math.ceil(fo_plan * d * d / nu / step / n_frames)))
         return n_eq + nfreq * n_frames
+
+    if reversal:
+        def steps_for(step, _f=steps_for):  # the reverse stage doubles the shear
+            return 2 * _f(step) - int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
 
     pl = plan(crit, dt=dt if dt is not None else p.get("dt"), steps_for=steps_for, particles=n_fluid + n_wall,
               framework="sph", np=np, max_wall_time=max_wall_time)
@@ -192,21 +196,31 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             f"thermo {max(1, n_eq // 4)}"]))
         sc.stages.append(Stage("equilibrate", n_eq, origin=f"walls at rest for {pr['equilibration_acoustic_times']:g} d/c0 "
                                "(report §4.3: relax the packing against the walls)"))
-        sc.stages.append(Stage("shear", n_run, before=[
-            "reset_timestep 0",
+        shear_before = ["reset_timestep 0"]
+        if reversal:
+            shear_before += ["compute travel fluid displace/atom  # reference positions: start of the shear"]
+        sc.stages.append(Stage("shear", n_run, before=shear_before + [
             f"velocity top set {U0:.6g} 0 0 units box",
             f"fix profiles fluid ave/chunk 1 1 {nfreq} layers vx density/mass c_rho file profile.dat",
             f"thermo {max(1, n_run // 10)}"],
             after=["unfix profiles"],
             origin=f"top wall at U0 from rest: start-up Couette, {n_frames} profiles",
             styles=[("fix", "ave/chunk")]))
+        if reversal:
+            sc.stages.append(Stage("reverse", n_run, before=[
+                f"velocity top set {-U0:.6g} 0 0 units box",
+                "variable travel_abs atom abs(c_travel[1])",
+                "compute reversal_residual fluid reduce ave v_travel_abs",
+                f"thermo_style custom step time ke c_rho_mean v_u_fluid c_reversal_residual"],
+                origin="wall reversed for as long: a Stokes flow retraces its path (report §5.1, tagged particles)",
+                styles=[("compute", "displace/atom")]))
         return sc
 
     limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=max(c0, 20 * U0),
                     rho_range=(0.5 * rho0, 2.0 * rho0), rho_compute="rho")
     info = {"name": "sph", "mach": U0 / c0, "preset": preset_name, "nx": nx, "ny": ny + 1, "spacing": h,
             "kernel_radius": kr, "contact_stiffness": E, "precompression": s, "n_equilibrate": n_eq,
-            "frame_every": nfreq, "planned_fourier": fo_plan}
+            "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal)}
     return Setup(scene_for=scene_for, plan=pl, gap=d, wall_speed=U0, y_moving=d, solution=couette.velocity,
                  profile_file="profile.dat", u_column="vx", density_column="c_rho", time_offset=0.0, step0=0,
                  limits=limits, n_particles=n_fluid + n_wall, seeds=[int(seed)], nu_expected=nu,
