@@ -46,3 +46,10 @@ def __getattr__(name: str):
 
 def __dir__():
     return __all__
+
+
+# The function ``generic`` shares its name with its module: once anything ran
+# ``import multiscale.generic`` the import system bound the *module* to
+# ``multiscale.generic`` and ``ms.generic(...)`` failed with "'module' object is
+# not callable".  Binding the function eagerly (light: no numpy, no LAMMPS) fixes it.
+from multiscale.generic import generic  # noqa: E402

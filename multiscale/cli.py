@@ -162,8 +162,27 @@ def _maybe_add(module: str, sub) -> None:
     mod.add_subcommands(sub)
 
 
+def _terminate_as_interrupt() -> None:
+    """SIGTERM (batch schedulers, ``kill``) stops a run like Ctrl-C: partial data saved, exit 130."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    try:
+        if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):  # pragma: no cover - embedded interpreters
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     debug = os.environ.get("MULTISCALE_DEBUG") == "1"
+    _terminate_as_interrupt()
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -180,8 +199,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.exit_code
     except BrokenPipeError:  # output piped into head & co.
         return 0
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("multiscale: interrupted", file=sys.stderr)
+        partial = getattr(exc, "partial_output", None)
+        if partial:
+            print(f"multiscale: partial data kept in {partial}", file=sys.stderr)
         return 130
     except SystemExit as exc:  # --help / --version
         return int(exc.code or 0) if isinstance(exc.code, int) else EXIT_INPUT

@@ -281,12 +281,28 @@ def _bar(total: int, enabled: bool, desc: str):
     return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True, mininterval=0.5)
 
 
-def _raise_from_lammps(msg: str, command: str | None, step: int | None = None):
+def _after_error(lmp, natoms0: int | None = None) -> tuple[int | None, list]:
+    """Step reached and ids of the particles LAMMPS lost, read from the instance after an error."""
+    step, missing = None, []
+    try:
+        step = int(lmp.extract_global("ntimestep"))
+        nlocal = int(lmp.extract_global("nlocal"))
+        ids = np.asarray(lmp.numpy.extract_atom("id")[:nlocal])
+        total = max(int(natoms0 or 0), int(lmp.get_natoms()), int(ids.max()) if len(ids) else 0)
+        missing = np.setdiff1d(np.arange(1, total + 1), ids)[:5].tolist()
+    except Exception:  # pragma: no cover - the instance may be unusable
+        pass
+    return step, missing
+
+
+def _raise_from_lammps(msg: str, command: str | None, step: int | None = None, particles=None):
     low = msg.lower()
     if "lost atoms" in low or "out of range atoms" in low or "non-numeric" in low:
+        where = f" (particles {', '.join(map(str, particles))} lost)" if particles else ""
         raise InstabilityError(
-            f"LAMMPS stopped at step {step}: {msg} (numerical blow-up: lower the time step)",
-            step=step, criterion="lost_particles" if "lost" in low else "blow_up")
+            f"LAMMPS stopped at step {step} of '{command}': {msg}{where} (numerical blow-up: "
+            "lower the time step or check the planner's limits)",
+            step=step, criterion="lost_particles" if "lost" in low else "blow_up", particles=particles)
     raise LammpsError(f"LAMMPS error in '{command}': {msg}" if command else f"LAMMPS error: {msg}",
                       command=command, lammps_message=msg)
 
@@ -373,7 +389,10 @@ def _run_inprocess(deck, workdir, *, progress, chunk, on_chunk, desc) -> RunResu
                 try:
                     lmp.command(cmd)
                 except Exception as exc:
-                    _raise_from_lammps(_lammps_message(exc), line, done)
+                    reached, lost = _after_error(lmp)
+                    if reached is not None:  # steps of the failing chunk done before the error
+                        done += max(0, min(m, reached - (start + k)))
+                    _raise_from_lammps(_lammps_message(exc), line, reached, lost)
                 first = False
                 chunks[-1] = (chunks[-1][0] + 1, every)
                 k += m
@@ -382,6 +401,12 @@ def _run_inprocess(deck, workdir, *, progress, chunk, on_chunk, desc) -> RunResu
                     bar.update(m)
                 if on_chunk is not None:
                     on_chunk(lmp, int(lmp.get_thermo("step")))
+    except BaseException as exc:  # watchdog stop, LAMMPS error, Ctrl-C: tell the caller how far it got
+        try:
+            exc.steps_done = done
+        except AttributeError:  # pragma: no cover - exceptions without a __dict__
+            pass
+        raise
     finally:
         if lmp is not None:
             lmp.close()

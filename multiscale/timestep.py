@@ -13,11 +13,30 @@ from dataclasses import dataclass, field
 
 from multiscale.errors import BudgetError, ParameterError
 
-__all__ = ["Criterion", "Plan", "plan", "THROUGHPUT"]
+__all__ = ["Criterion", "Plan", "plan", "THROUGHPUT", "STEP_OVERHEAD", "contention"]
 
-# measured particle-steps per second per core on this project's CI machine
-# class (2-core x86_64, LAMMPS 2025.7.22 wheel); see benchmarks/engine_overhead.py
-THROUGHPUT = {"sph": 1.2e6, "dpd": 1.0e6}
+# Particle-steps per second on one idle core (2-core x86_64, LAMMPS 2025.7.22
+# wheel), measured on the SPH Couette cell with 156-2064 particles by CPU time:
+# wall = steps * (STEP_OVERHEAD + particles / THROUGHPUT) fits within 5 % above
+# 300 particles (benchmarks/stability_matrix.py --throughput re-measures it).
+# The old 1.2e6 was a wall-clock figure on an oversubscribed machine.
+# dpd: not re-measured (no DPD viscometer cell yet).
+THROUGHPUT = {"sph": 1.9e6, "dpd": 1.0e6}
+# seconds per time step independent of the particle count (fix ave/chunk, neighbour bins, ...)
+STEP_OVERHEAD = {"sph": 1.6e-5}
+START_UP = 0.5   # s: LAMMPS instance, deck set-up, profile fit
+
+
+def contention() -> float:
+    """Slow-down expected from other processes: load average / cores when above 1 (shared machines)."""
+    import os
+
+    try:
+        load = os.getloadavg()[0]
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    except (OSError, AttributeError):
+        return 1.0
+    return max(1.0, load / max(1, cores))
 
 
 @dataclass(frozen=True)
@@ -37,6 +56,7 @@ class Criterion:
     name: str
     dt_max: float
     formula: str
+    remedy: str = ""   # what to change to relax this limit (named in refusals)
 
 
 @dataclass
@@ -51,6 +71,9 @@ class Plan:
     predicted_wall_time: float = float("nan")
     forced: bool = False
     notes: list[str] = field(default_factory=list)
+    rate: float = float("nan")          # particle-steps per second assumed (idle core x ranks)
+    step_overhead: float = 0.0          # seconds per step independent of the particle count
+    load_factor: float = 1.0            # contention slow-down included in the prediction
 
     @property
     def particle_steps(self) -> float:
@@ -62,7 +85,24 @@ class Plan:
             "criteria": {c.name: {"dt_max": c.dt_max, "formula": c.formula} for c in self.criteria},
             "steps": self.steps, "particles": self.particles, "particle_steps": self.particle_steps,
             "predicted_wall_time": self.predicted_wall_time, "notes": list(self.notes),
+            "throughput": self.rate, "step_overhead": self.step_overhead, "load_factor": self.load_factor,
         }
+
+    def predict(self, steps: int, particles: int | None = None) -> float:
+        """Predicted wall time (s) of *steps* steps with this plan's cost model."""
+        n = self.particles if particles is None else particles
+        return START_UP + steps * (self.step_overhead + n / self.rate) * self.load_factor
+
+    def describe(self) -> str:
+        """One line: the step, the limiting criterion with its formula, the other limits, the cost."""
+        lim = next((c for c in self.criteria if c.name == self.limiting), None)
+        head = (f"dt = {self.dt:.3g} s forced (planner: {lim.dt_max:.3g} s, {self.limiting})" if self.forced and lim
+                else f"dt = {self.dt:.3g} s limited by {self.limiting}" + (f" ({lim.formula})" if lim else ""))
+        others = ", ".join(f"{c.name} {c.dt_max:.3g} s" for c in self.criteria if c.name != self.limiting)
+        load = f", machine load x{self.load_factor:.2g}" if self.load_factor > 1.0 else ""
+        return (f"{head}; other limits: {others or 'none'}; {self.steps} steps x {self.particles} particles = "
+                f"{self.particle_steps:.3g} particle-steps, predicted {self.predicted_wall_time:.1f} s "
+                f"({self.rate:.3g} particle-steps/s{load})" + "".join(f"; {n}" for n in self.notes))
 
     def summary(self) -> str:
         return (f"dt = {self.dt:.3g} (limited by {self.limiting}), {self.steps} steps x {self.particles} particles, "
@@ -101,11 +141,17 @@ def plan(criteria: list[Criterion], *, safety: float = 1.0, dt: float | None = N
                            f"by x{dt / chosen:.2g}: expect instability")
     if steps_for is not None:
         p.steps = int(steps_for(p.dt))
-    rate = THROUGHPUT.get(framework, 1e6) * (0.85 * np if np > 1 else 1.0)
-    p.predicted_wall_time = p.particle_steps / rate + 0.5
+    speedup = 0.85 * np if np > 1 else 1.0
+    p.rate = THROUGHPUT.get(framework, 1e6) * speedup
+    p.step_overhead = STEP_OVERHEAD.get(framework, 0.0) / speedup
+    p.load_factor = contention()
+    p.predicted_wall_time = p.predict(p.steps)
     if max_wall_time is not None and p.predicted_wall_time > max_wall_time:
+        remedy = limit.remedy or f"relax {limit.name}"
         raise BudgetError(
-            f"predicted run time {p.predicted_wall_time:.0f} s exceeds --max-wall-time {max_wall_time:g} s "
-            f"({p.steps} steps of dt = {p.dt:.3g} limited by {limit.name}, {particles} particles): "
-            f"lower the resolution or relax {limit.name} ({limit.formula})")
+            f"predicted run time {p.predicted_wall_time:.3g} s exceeds --max-wall-time {max_wall_time:g} s: "
+            f"{p.steps} steps of dt = {p.dt:.3g} s (limited by {limit.name}: {limit.formula}) x {particles} "
+            f"particles at {p.rate:.3g} particle-steps/s"
+            + (f" x{p.load_factor:.2g} machine load" if p.load_factor > 1 else "")
+            + f"; to fit, {remedy}, lower the resolution, or raise --max-wall-time")
     return p

@@ -43,6 +43,7 @@ from multiscale.watchdog import Limits, Watchdog
 __all__ = ["Setup", "Viscometer", "ViscometerResult", "STEADY_FO"]
 
 STEADY_FO = 0.6          # t* beyond which the start-up transient is below 0.3 % (exp(-pi^2 t*))
+CHECK_EVERY = 50         # steps between watchdog checks (in-process runs); ~2 % overhead on the quick cell
 _HALF_FACTOR = 3.0       # also require t > 3 t_half (issue guidance)
 
 
@@ -270,9 +271,23 @@ class Viscometer:
         self._reversal: list[float] = []
         if options.get("reversal"):
             self.adaptive = False  # the reverse stage must follow a full forward stage
-        self.setup: Setup = self.framework.viscometer_setup(
-            encoded, gap=gap, wall_speed=wall_speed, preset=preset, seed=seed, duration=duration, dt=dt,
-            np=self.np, max_wall_time=max_wall_time, **options)
+        for key, value in (("gap", gap), ("wall_speed", wall_speed), ("duration", duration), ("dt", dt),
+                           ("max_wall_time", max_wall_time)):
+            if value is not None and not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                                          and math.isfinite(value) and value > 0):
+                raise ParameterError(f"{key} must be a positive finite number, got {value!r}")
+        try:
+            self.setup: Setup = self.framework.viscometer_setup(
+                encoded, gap=gap, wall_speed=wall_speed, preset=preset, seed=seed, duration=duration, dt=dt,
+                np=self.np, max_wall_time=max_wall_time, **options)
+        except TypeError as exc:  # an option this framework's cell does not take
+            if "unexpected keyword argument" not in str(exc):
+                raise
+            import re
+
+            bad = re.findall(r"argument '(\w+)'", str(exc))
+            raise ParameterError(f"unknown {encoded.framework} viscometer option {bad[0] if bad else str(exc)!r}; "
+                                 "check the spelling against the framework's cell options") from None
 
     # ----------------------------------------------------------------- export
     def export(self, directory: str | os.PathLike) -> Path:
@@ -306,19 +321,21 @@ class Viscometer:
                 watchdog = Watchdog(st.limits)
                 check = self._adaptive_check(rundir, watchdog) if (self.adaptive and len(st.seeds) == 1) else watchdog
                 try:
-                    res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check,
+                    res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check, chunk=CHECK_EVERY,
                                           files=scene.files, desc=f"{st.info.get('name', 'viscometer')} {k + 1}/{len(st.seeds)}")
                     steps_done += res.steps
                     last = res.thermo[-1] if res.thermo else None
                     if last is not None and "c_reversal_residual" in (last.dtype.names or ()):
                         self._reversal.append(float(last["c_reversal_residual"][-1]))
-                except _StopRun as stop:
-                    steps_done += int(stop.args[0]) if stop.args else 0
+                except _StopRun as stop:  # steps of every stage (the step number restarts at the shear)
+                    steps_done += int(getattr(stop, "steps_done", stop.args[0] if stop.args else 0))
                 frames.append(self._read_profiles(rundir))
         except InstabilityError as exc:
             status, error = "unstable", exc
+            steps_done += int(getattr(exc, "steps_done", 0))
         except KeyboardInterrupt as exc:
             status, error = "interrupted", exc
+            steps_done += int(getattr(exc, "steps_done", 0))
         try:
             if not frames and (base / f"replica_{len(frames)}" / st.profile_file).exists():
                 frames.append(self._read_profiles(base / f"replica_{len(frames)}"))
@@ -330,6 +347,12 @@ class Viscometer:
                         partial = [self._read_profiles(part)]
                 frames = partial
             result = self._estimate(frames, decks, steps_done, time.perf_counter() - t_start, status)
+            if isinstance(error, InstabilityError):  # the diagnostic travels with the partial data
+                result.notes.append(f"stopped: {str(error).splitlines()[0]}; the profiles are partial")
+                result.extra["instability"] = {"criterion": error.criterion, "step": error.step,
+                                               "particles": list(error.particles), "message": str(error)}
+            elif status == "interrupted":
+                result.notes.append(f"interrupted after {steps_done} steps; the profiles are partial")
             if self._reversal:
                 h = st.info.get("spacing", st.gap)
                 result.extra["reversal_residual_over_spacing"] = float(np.mean(self._reversal)) / h
@@ -349,9 +372,8 @@ class Viscometer:
                     result.plot(path=tmp)
             result.save(result.output)
         if error is not None:
-            if isinstance(error, InstabilityError):
-                error.partial_output = result.output
-                raise error
+            error.partial_output = result.output   # named by the CLI (exit 3 or 130)
+            error.partial_result = result
             raise error
         return result
 

@@ -16,7 +16,11 @@ def read_params_file(path: str) -> dict:
     p = Path(path)
     if not p.is_file():
         raise MissingFileError(f"--params {path}: no such file; give a TOML or JSON file of encoded parameters")
-    text = p.read_text()
+    try:
+        text = p.read_text()
+    except (UnicodeDecodeError, OSError) as exc:
+        raise FileFormatError(f"--params {path}: cannot be read as text ({type(exc).__name__}); "
+                              "give a UTF-8 TOML or JSON file") from None
     try:
         if p.suffix.lower() == ".json":
             data = json.loads(text)
@@ -31,14 +35,34 @@ def read_params_file(path: str) -> dict:
 
 
 def _positive(name):
+    # argparse swallows ValueError (InputError is one) from a type= converter and prints
+    # "invalid conv value"; ArgumentTypeError keeps this message.
+    import argparse
+
     def conv(text):
         try:
             v = float(text)
         except ValueError:
-            raise InputError(f"{name} must be a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
         if not v > 0 or v != v or v == float("inf"):
-            raise InputError(f"{name} must be positive and finite, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be positive and finite, got {text!r}")
         return v
+    conv.__name__ = "positive number"
+    return conv
+
+
+def _positive_int(name):
+    import argparse
+
+    def conv(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {text!r}")
+        return v
+    conv.__name__ = "positive integer"
     return conv
 
 
@@ -60,6 +84,9 @@ def _cmd_viscometer(args) -> int:
     from multiscale.cli import print_json
     from multiscale.viscometer import Viscometer
 
+    for flag, target in (("--out", args.out), ("--export", args.export)):
+        if target and Path(target).exists() and not Path(target).is_dir():
+            raise InputError(f"{flag} {target} is an existing file, not a directory; give a directory path")
     enc = _encoded_from_args(args)
     visc = Viscometer(enc, gap=args.gap, wall_speed=args.wall_speed, preset=args.preset, seed=args.seed,
                       np=args.np, tolerance=args.tolerance, duration=args.duration, dt=args.dt,
@@ -74,6 +101,8 @@ def _cmd_viscometer(args) -> int:
             print(f"wrote {deck} ({visc.setup.plan.summary()}); run it with: lmp -in in.lammps")
         if not args.out:
             return 0
+    if not args.json:  # the plan, before starting: every criterion, the limiting one, the predicted cost
+        print(f"plan: {visc.setup.plan.describe()}", flush=True)
     res = visc.run(out=args.out or None)
     if args.json:
         print_json(res.as_dict())
@@ -105,9 +134,9 @@ def add_subcommands(sub) -> None:
     p.add_argument("--preset", choices=("quick", "reference"), default="quick")
     p.add_argument("--gap", type=_positive("--gap"), help="wall distance d (m for sph, rc for dpd)")
     p.add_argument("--wall-speed", dest="wall_speed", type=_positive("--wall-speed"), help="U0 (m/s; rc/tau for dpd)")
-    p.add_argument("--np", type=int, default=1, help="MPI ranks per run (mpiexec -n N)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--replicas", type=int, help="independent replicas (seeds) to average (dpd default 4)")
+    p.add_argument("--np", type=_positive_int("--np"), default=1, help="MPI ranks per run (mpiexec -n N)")
+    p.add_argument("--seed", type=_positive_int("--seed"), default=1)
+    p.add_argument("--replicas", type=_positive_int("--replicas"), help="independent replicas (seeds) to average (dpd default 4)")
     p.add_argument("--geometry", choices=("walls", "lees-edwards"), help="shear cell (dpd)")
     p.add_argument("--tolerance", type=_positive("--tolerance"), default=0.02, help="relative stderr of nu_fit to stop at")
     p.add_argument("--duration", type=_positive("--duration"), help="measured stage length in Fourier numbers")

@@ -8,6 +8,8 @@ it reads positions and velocities straight from LAMMPS and checks, in order:
 * ``wall_penetration``: a fluid particle beyond a wall plane;
 * ``velocity_blowup``: a speed above ``v_max`` (a multiple of the fastest
   physical speed of the scene);
+* ``kinetic_energy``: the total kinetic energy above ``ke_max`` (energy
+  pumped in by an unstable integrator before any one particle is fast);
 * ``density_excursion``: a per-atom density outside ``rho_range``.
 
 Each raises :class:`~multiscale.errors.InstabilityError` naming the step,
@@ -41,6 +43,8 @@ class Limits:
         Accepted per-atom density (needs *rho_compute*).
     rho_compute : str or None
         ID of a per-atom compute holding density (e.g. ``smd/rho``).
+    ke_max : float or None
+        Largest plausible total kinetic energy (LAMMPS thermo ``ke``, energy units).
     """
 
     fluid_types: tuple = (1,)
@@ -48,6 +52,7 @@ class Limits:
     v_max: float | None = None
     rho_range: tuple | None = None
     rho_compute: str | None = None
+    ke_max: float | None = None
 
 
 class Watchdog:
@@ -57,6 +62,7 @@ class Watchdog:
         self.limits = limits
         self.stage = stage
         self.natoms0: int | None = None
+        self.ids0: np.ndarray | None = None
         self.checks = 0
 
     def _fail(self, step, criterion, what, ids):
@@ -73,6 +79,7 @@ class Watchdog:
         natoms = int(lmp.get_natoms())
         if self.natoms0 is None:
             self.natoms0 = natoms
+            self.ids0 = np.sort(np.array(lmp.numpy.extract_atom("id")[:int(lmp.extract_global("nlocal"))]))
         nlocal = int(lmp.extract_global("nlocal"))
         x = np.array(lmp.numpy.extract_atom("x")[:nlocal])
         v = np.array(lmp.numpy.extract_atom("v")[:nlocal])
@@ -81,8 +88,10 @@ class Watchdog:
         bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
         if bad.any():
             self._fail(step, "nan", f"{int(bad.sum())} particles have non-finite position or velocity", ids[bad])
-        if natoms < self.natoms0:
-            self._fail(step, "lost_particles", f"{self.natoms0 - natoms} of {self.natoms0} particles left the box", [])
+        if natoms < self.natoms0 or len(ids) < len(self.ids0):
+            lost = np.setdiff1d(self.ids0, ids)
+            self._fail(step, "lost_particles", f"{max(self.natoms0 - natoms, len(lost))} of {self.natoms0} "
+                       "particles left the box", lost)
         fluid = np.isin(types, lim.fluid_types)
         if lim.y_range is not None:
             lo, hi = lim.y_range
@@ -94,8 +103,15 @@ class Watchdog:
             speed = np.linalg.norm(v, axis=1)
             fast = speed > lim.v_max
             if fast.any():
+                order = np.argsort(-speed[fast])
                 self._fail(step, "velocity_blowup",
-                           f"max speed {speed.max():.3g} exceeds {lim.v_max:.3g}", ids[fast])
+                           f"max speed {speed.max():.3g} exceeds {lim.v_max:.3g}", ids[fast][order])
+        if lim.ke_max is not None:
+            ke = float(lmp.get_thermo("ke"))
+            if not (ke <= lim.ke_max):
+                speed = np.linalg.norm(v, axis=1)
+                self._fail(step, "kinetic_energy", f"total kinetic energy {ke:.3g} exceeds {lim.ke_max:.3g} "
+                           f"(x{ke / lim.ke_max:.3g}); fastest", ids[np.argsort(-speed)])
         if lim.rho_range is not None and lim.rho_compute:
             from lammps import LMP_STYLE_ATOM, LMP_TYPE_VECTOR
 

@@ -37,6 +37,8 @@ def _check(name: str, spec: Spec, value: Any) -> Any:
         raise ParameterError(f"{name} must be true or false, got {value!r}")
     if spec.kind is str:
         return str(value)
+    if isinstance(value, bool):  # float(True) == 1.0: a TOML/JSON true is not a number
+        raise ParameterError(f"{name} must be a number ({spec.unit}), got {str(value).lower()}")
     try:
         v = spec.kind(value)
         if spec.kind is int and float(value) != v:

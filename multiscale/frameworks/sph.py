@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 
+from multiscale import viscosity_model as _vm
 from multiscale._paths import data_dir
 from multiscale.encoded import EncodedFluid
 from multiscale.errors import ParameterError
@@ -34,10 +35,12 @@ MACH_MAX = 0.3       # beyond this the fluid is not weakly compressible: refused
 MACH_TARGET = 0.1    # report §3.2 (Morris): c0 >= U0 / 0.1
 RE_TARGET = 0.05     # report §5.4: an optimal viscometer has Re << 0.1
 Q1_CENTRE = 10.0     # default q1 when the model gives no centre of its calibrated range
+WALL_LAYERS_MIN = 12  # report §5.4.1: ~6 density layers near each wall
 
 
 def viscosity_model(dimension: int = 2) -> dict:
-    """The ν̂ = C q1 c0 h model: calibrated if ``data/sph_viscosity_model.json`` exists, else theory."""
+    """The ν̂ = C q1^a c0^b h^c model (exponents 1 unless fitted; :mod:`multiscale.viscosity_model`):
+    calibrated if ``data/sph_viscosity_model.json`` exists, else theory."""
     path = data_dir() / "sph_viscosity_model.json"
     if path.exists():
         model = json.loads(path.read_text())
@@ -102,23 +105,22 @@ class SPH(FrameworkBase):
         nu, d = fluid.kinematic_viscosity, o["gap"]
         h = d / o["resolution"]
         model = viscosity_model(o["dimension"])
-        C = model["C"]
         if "wall_speed" not in given:
             o["wall_speed"] = min(pr["wall_speed"], RE_TARGET * nu / d)
         U0 = o["wall_speed"]
         c0_floor = U0 / MACH_TARGET
         if o.get("mach"):
             c0 = U0 / o["mach"]
-            q1 = o["q1"] if "q1" in given else nu / (C * c0 * h)
+            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h)
         elif "c0" in given:
             c0 = o["c0"]
-            q1 = o["q1"] if "q1" in given else nu / (C * c0 * h)
+            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h)
         else:
             q1 = o["q1"] if "q1" in given else model.get("q1_centre", Q1_CENTRE)
-            c0 = nu / (C * q1 * h)
+            c0 = _vm.invert_c0(model, nu, q1, h)
             if c0 < c0_floor:
                 c0 = c0_floor
-                q1 = nu / (C * c0 * h)
+                q1 = _vm.invert_q1(model, nu, c0, h)
         params = {"density": fluid.density, "c0": c0, "q1": q1, "spacing": h,
                   "kernel_radius": self.KERNEL_FACTOR * h, "contact_stiffness": None}
         return self._finish(params, fluid, o, model)
@@ -140,7 +142,7 @@ class SPH(FrameworkBase):
         h, c0, q1 = p["spacing"], p["c0"], p["q1"]
         if p.get("kernel_radius") is None:
             p["kernel_radius"] = self.KERNEL_FACTOR * h
-        nu = model["C"] * q1 * c0 * h
+        nu = _vm.predict(model, q1, c0, h)
         U0, d = o["wall_speed"], o["gap"]
         mach = U0 / c0
         if mach > MACH_MAX:
@@ -153,22 +155,31 @@ class SPH(FrameworkBase):
         if re > 0.1:
             warnings.append(f"Re = U0 d/nu = {re:.3g} > 0.1: the report's optimal viscometer needs Re << 0.1 "
                             "(lower --wall-speed or the gap)")
+        if mach > MACH_TARGET * 1.001:
+            warnings.append(f"Ma = U0/c0 = {mach:.3g} > {MACH_TARGET}: the report recommends Ma ~ 0.1 at most "
+                            f"(compressibility errors ~ Ma^2); raise c0 above {U0 / MACH_TARGET:.3g} m/s")
         eq8 = h / (c0 * d * d / nu)
         if eq8 > 0.01:
-            warnings.append(f"Eq. 8: h/(c0 d^2/nu) = {eq8:.3g} is not << 1: the wall lag h/c0 is not negligible "
-                            "against d^2/nu (raise c0 or the resolution)")
+            warnings.append(f"Eq. 8: h/(c0 d^2/nu) = {eq8:.3g} is not << 1 (h = {h:.3g} m vs c0 d^2/nu = "
+                            f"{c0 * d * d / nu:.3g} m): the wall lag h/c0 is not negligible against d^2/nu "
+                            "(raise c0 or the resolution)")
+        if d / h < WALL_LAYERS_MIN:
+            warnings.append(f"only {d / h:.0f} particles across the gap: the near-wall density layers "
+                            f"(~6 per wall, report §5.4.1) fill it; use a resolution of {WALL_LAYERS_MIN} or more")
         valid = model.get("valid", {})
         for key, val in (("q1", q1), ("c0", c0), ("spacing", h)):
             lo, hi = valid.get(key, (None, None)) if isinstance(valid.get(key), (list, tuple)) else (None, None)
             if lo is not None and not (lo <= val <= hi):
-                warnings.append(f"{key} = {val:.3g} is outside the calibrated range [{lo:.3g}, {hi:.3g}] of the viscosity model")
+                warnings.append(f"{key} = {val:.3g} is outside the calibrated range [{lo:.3g}, {hi:.3g}] of the viscosity "
+                                f"model {_vm.describe(model).split(' (valid')[0]} ({model.get('source', 'theory')}): "
+                                "the predicted nu is an extrapolation; check it with multiscale viscometer")
         units = {"density": "kg/m^3", "c0": "m/s", "q1": "-", "spacing": "m", "kernel_radius": "m",
                  "contact_stiffness": "Pa", "dt": "s", "seed": "-"}
         numerics = {"dimension": o["dimension"], "resolution": o["resolution"], "gap": d, "wall_speed": U0,
                     "mach": mach, "reynolds": re, "tait_exponent": TAIT_EXPONENT,
                     "tait_B": p["density"] * c0 ** 2 / TAIT_EXPONENT, "eq8_ratio": eq8}
         return EncodedFluid(framework=self.name, params=p, units=units, fluid=fluid, nu_predicted=nu,
-                            relation=model.get("relation", f"calibrated: nu = {model['C']:.4g} q1 c0 h"),
+                            relation=model.get("relation") or f"calibrated: {_vm.describe(model)}",
                             numerics=numerics, warnings=tuple(warnings))
 
 

@@ -47,6 +47,24 @@ _HERTZ_PREFACTOR = 16.0 / 15.0
 # with nu = 5.2e-5 m2/s, dt = 0.125 h^2/nu blew up in 100 steps while
 # 0.083 h^2/nu ran stably; 0.0625 keeps a margin.
 VISCOUS_COEFFICIENT = 0.0625
+# Wall grip: the Tait pressure P of the packed fluid holds the first rows in the wall pockets.  The
+# fluid stick-slips over the wall particles when the wall shear stress tau = rho nu U0/d is a fair
+# fraction of P *and* the wall passes the pockets fast compared with the speed sqrt(P/rho) at which
+# the pressure re-seats a particle: G = (tau/P) * U0/sqrt(P/rho).  Measured on the quick cell (oil,
+# 10 cases, benchmarks/stability_matrix.py and docs/stability.md): G <= 0.055 gave nu_fit/nu =
+# 0.88-1.10, G = 0.17 gave 0.65 and G = 0.21 stick-slip (0.15); tau/P or U0 alone do not separate them.
+WALL_GRIP_MAX = 0.1
+WALL_GRIP_WARN = 0.04
+
+
+def wall_grip(rho0: float, nu: float, U0: float, d: float, pressure: float) -> float:
+    """G = (tau/P) (U0/sqrt(P/rho)) with tau = rho nu U0/d the steady wall shear stress."""
+    P = max(pressure, 1e-300)
+    return rho0 * nu * U0 / d / P * U0 / math.sqrt(P / rho0)
+
+
+# watchdog: accepted relative density excursion around rho0 (below) and the packed rho0 (1 + s) (above)
+DENSITY_TOLERANCE = 0.1
 
 
 def presets() -> dict:
@@ -75,16 +93,47 @@ def contact(h: float, rho0: float, c0: float, E: float, precompression: float) -
 
 
 def criteria(h: float, rho0: float, c0: float, U0: float, nu: float, E: float, precompression: float,
-             dimension: int = 2) -> list[Criterion]:
+             dimension: int = 2, accel: float | None = None) -> list[Criterion]:
+    """Every time-step limit of the cell; *accel* (m/s^2) adds the body-force limit when there is one.
+
+    The CFL limit uses the fastest particle the cell drives (the wall, U0).  The
+    Hertz overlap is the equilibrium one under the Tait pressure (measured
+    overlaps of the quick cell agree within 15 % for E = 1e9-1e12 Pa,
+    tests/test_stability.py).
+    """
     m = rho0 * h ** dimension
     ct = contact(h, rho0, c0, E, precompression)
-    return [
-        Criterion("cfl", 0.25 * h / (c0 + U0), f"0.25 h/(c0+U0) = 0.25*{h:.3g}/({c0:.3g}+{U0:.3g})"),
+    out = [
+        Criterion("cfl", 0.25 * h / (c0 + U0), f"0.25 h/(c0+U0) = 0.25*{h:.3g}/({c0:.3g}+{U0:.3g})",
+                  remedy="lower c0 (Mach U0/c0 up to 0.3) or use a coarser spacing"),
         Criterion("viscous", VISCOUS_COEFFICIENT * h * h / nu,
-                  f"{VISCOUS_COEFFICIENT} h^2/nu = {VISCOUS_COEFFICIENT}*{h:.3g}^2/{nu:.3g}"),
+                  f"{VISCOUS_COEFFICIENT} h^2/nu = {VISCOUS_COEFFICIENT}*{h:.3g}^2/{nu:.3g}",
+                  remedy="lower q1 (nu grows with q1 c0 h) or use a coarser spacing (dt ~ h^2/nu)"),
         Criterion("hertz_contact", 0.2 * math.sqrt(m / ct["stiffness"]),
-                  f"0.2 sqrt(m/k), m = {m:.3g}, k = {ct['stiffness']:.3g} (E = {E:.3g} Pa, overlap {ct['overlap']:.3g} m)"),
+                  f"0.2 sqrt(m/k), m = {m:.3g}, k = {ct['stiffness']:.3g} (E = {E:.3g} Pa, overlap {ct['overlap']:.3g} m)",
+                  remedy="lower contact_stiffness (dt ~ E^-1/3)"),
     ]
+    if accel:
+        out.append(Criterion("body_force", 0.25 * math.sqrt(h / abs(accel)),
+                             f"0.25 sqrt(h/|a|) = 0.25 sqrt({h:.3g}/{abs(accel):.3g})",
+                             remedy="lower the body force or use a coarser spacing"))
+    return out
+
+
+def _cell_options(**values) -> None:
+    """Reject cell options that are not numbers in their range (ParameterError naming the option)."""
+    bounds = {"contact_stiffness": (0.0, None, "Pa"), "precompression": (-1e-300, 0.5, "-"),
+              "length_ratio": (0.0, None, "-"), "frames": (4, None, "-"), "gap": (0.0, None, "m"),
+              "wall_speed": (0.0, None, "m/s")}
+    for name, value in values.items():
+        if value is None:
+            continue
+        low, high, unit = bounds[name]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ParameterError(f"{name} must be a finite number ({unit}), got {value!r}")
+        if not value > low or (high is not None and value > high):
+            rng = f"> {low:g}" if high is None else f"in [0, {high:g}]"
+            raise ParameterError(f"{name} must be {rng} ({unit}), got {value!r}")
 
 
 def _f(x: float) -> str:
@@ -97,6 +146,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     """The viscometer :class:`~multiscale.viscometer.Setup` of an SPH-encoded fluid."""
     from multiscale.viscometer import Setup
 
+    _cell_options(contact_stiffness=contact_stiffness, precompression=precompression, length_ratio=length_ratio,
+                  frames=frames, gap=gap, wall_speed=wall_speed)
     pr = preset(preset_name)
     p = enc.params
     h = float(p["spacing"])
@@ -133,8 +184,26 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         def steps_for(step, _f=steps_for):  # the reverse stage doubles the shear
             return 2 * _f(step) - int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
 
+    P_hold = contact(h, rho0, c0, E, s)["pressure"]
+    grip = wall_grip(rho0, nu, U0, d, P_hold)
+    if grip > WALL_GRIP_MAX:
+        raise ParameterError(
+            f"wall_grip: G = (tau/P)(U0/sqrt(P/rho)) = {grip:.3g} > {WALL_GRIP_MAX:g} (wall shear stress tau = "
+            f"{rho0 * nu * U0 / d:.3g} Pa, Tait pressure P = {P_hold:.3g} Pa holding the fluid in the wall pockets): "
+            f"the fluid would stick-slip over the wall particles; raise c0 above "
+            f"{c0 * (grip / WALL_GRIP_MAX) ** (1 / 3):.3g} m/s (G ~ c0^-3) or lower --wall-speed below "
+            f"{U0 * math.sqrt(WALL_GRIP_MAX / grip):.3g} m/s (G ~ U0^2)")
     pl = plan(crit, dt=dt if dt is not None else p.get("dt"), steps_for=steps_for, particles=n_fluid + n_wall,
               framework="sph", np=np, max_wall_time=max_wall_time)
+    if grip > WALL_GRIP_WARN:
+        pl.notes.append(f"wall grip G = {grip:.2g} (refused above {WALL_GRIP_MAX:g}): the walls may slip "
+                        "(nu biased low); raise c0 or lower the wall speed")
+    fall_through = 0.5 * h * math.sqrt(0.5) * 2 - 0.5 * h   # overlap at which a fluid particle passes the wall row
+    overlap = contact(h, rho0, c0, E, s)["overlap"]
+    if overlap > 0.4 * fall_through:   # measured: 0.75 x pushed fluid through the wall (U0 = 1 m/s, c0 = 10 m/s)
+        pl.notes.append(f"Hertz overlap {overlap:.3g} m under the Tait pressure is {overlap / fall_through:.0%} of the "
+                        f"{fall_through:.3g} m at which fluid passes between wall particles: raise contact_stiffness "
+                        f"above {E * (overlap / (0.2 * fall_through)) ** 1.5:.3g} Pa (overlap ~ E^-2/3)")
     step = pl.dt
     n_eq = int(math.ceil(pr["equilibration_acoustic_times"] * d / c0 / step))
     nfreq = max(1, int(math.ceil(fo_plan * d * d / nu / step / n_frames)))
@@ -216,8 +285,13 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                 styles=[("compute", "displace/atom")]))
         return sc
 
-    limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=max(c0, 20 * U0),
-                    rho_range=(0.5 * rho0, 2.0 * rho0), rho_compute="rho")
+    # Watchdog thresholds (issue 7): a stable cell keeps |v| <= U0 and rho within 0.3 % of the packed
+    # rho0 (1 + s); the acoustic allowance 0.1 c0 is the particle speed of a 10 % density wave.  An
+    # unstable step (1.5x the planner's) crosses these ~100 steps before LAMMPS loses atoms.
+    m_all = rho0 * h * h * (n_fluid + n_wall)
+    limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=5 * U0 + 0.1 * c0,
+                    rho_range=((1 - DENSITY_TOLERANCE) * rho0, (1 + s) * (1 + DENSITY_TOLERANCE) * rho0),
+                    rho_compute="rho", ke_max=0.5 * m_all * ((3 * U0) ** 2 + (0.03 * c0) ** 2))
     info = {"name": "sph", "mach": U0 / c0, "preset": preset_name, "nx": nx, "ny": ny + 1, "spacing": h,
             "kernel_radius": kr, "contact_stiffness": E, "precompression": s, "n_equilibrate": n_eq,
             "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal)}

@@ -1,0 +1,145 @@
+"""Benchmark: the KirkwoodBuff RDF pass against MDAnalysis InterRDF.
+
+Same frames, same range (half the box) and the same bins.  Reports
+
+* the speed ratio t(InterRDF) / t(KirkwoodBuff) on a liquid-density random
+  configuration of ``--n-time`` beads over ``--frames`` frames (the RDFs are
+  checked to agree first), and
+* the peak memory of one frame of ``--n-memory`` beads for KirkwoodBuff, and
+  of InterRDF at the sizes where it fits (``--n-interrdf``; its full N×N
+  distance matrix at half-box range grows as N², so the 50,000-bead figure
+  is extrapolated from those sizes rather than run), each measured in a
+  fresh subprocess (``resource`` peak RSS above the baseline and
+  ``tracemalloc`` peak of NumPy allocations).
+
+Usage::
+
+    python benchmarks/kbi_vs_mdanalysis.py                 # about two minutes
+    python benchmarks/kbi_vs_mdanalysis.py --json --n-memory 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DENSITY = 0.0084   # beads per Å^3, Martini water (8.4 nm^-3)
+
+
+def universe(n, frames, seed=0):
+    """Uniform random beads at liquid density in a cubic box (MemoryReader)."""
+    import numpy as np
+    import MDAnalysis as mda
+    from MDAnalysis.coordinates.memory import MemoryReader
+
+    box = (n / DENSITY) ** (1.0 / 3.0)
+    rng = np.random.default_rng(seed)
+    x = (rng.random((frames, n, 3)) * box).astype(np.float32)
+    u = mda.Universe.empty(n, trajectory=False)
+    u.load_new(x, format=MemoryReader, dimensions=np.tile([box, box, box, 90, 90, 90], (frames, 1)))
+    return u, box
+
+
+def timing(n, frames, nbins):
+    import numpy as np
+    from MDAnalysis.analysis.rdf import InterRDF
+
+    from multiscale.analysis import KirkwoodBuff
+
+    u, box = universe(n, frames)
+    rmax = 0.5 * box
+    t0 = time.perf_counter()
+    ref = InterRDF(u.atoms, u.atoms, nbins=nbins, range=(0.0, rmax)).run()
+    t_mda = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    kb = KirkwoodBuff([u.atoms], nbins=nbins, rmax=rmax).run()
+    t_kb = time.perf_counter() - t0
+    # InterRDF counts the N self pairs in bin 0 and normalises by N^2/V like ours
+    agree = float(np.max(np.abs(kb.results.rdf_raw[0, 0][1:] - ref.results.rdf[1:])))
+    return {"n_beads": n, "frames": frames, "nbins": nbins, "rmax": rmax,
+            "t_interrdf_s": t_mda, "t_kirkwoodbuff_s": t_kb, "speed_ratio": t_mda / t_kb,
+            "max_abs_rdf_difference": agree}
+
+
+_MEMORY_CHILD = r"""
+import json, resource, sys, time, tracemalloc
+sys.path.insert(0, {root!r})
+sys.path.insert(0, {bench!r})
+from kbi_vs_mdanalysis import universe
+which, n, nbins = {which!r}, {n}, {nbins}
+u, box = universe(n, 1)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+tracemalloc.start()
+t0 = time.perf_counter()
+if which == "kirkwoodbuff":
+    from multiscale.analysis import KirkwoodBuff
+    KirkwoodBuff([u.atoms], nbins=nbins, rmax=0.5 * box).run()
+else:
+    from MDAnalysis.analysis.rdf import InterRDF
+    InterRDF(u.atoms, u.atoms, nbins=nbins, range=(0.0, 0.5 * box)).run()
+dt = time.perf_counter() - t0
+_, peak = tracemalloc.get_traced_memory()
+rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({{"which": which, "n_beads": n, "seconds": dt,
+                  "tracemalloc_peak_MB": peak / 2**20,
+                  "rss_peak_above_baseline_MB": (rss - base) / 1024}}))
+"""
+
+
+def memory(which, n, nbins):
+    code = _MEMORY_CHILD.format(root=str(ROOT), bench=str(Path(__file__).parent),
+                                which=which, n=n, nbins=nbins)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if out.returncode:
+        raise RuntimeError(f"{which} N={n} failed: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n-time", type=int, default=5000)
+    p.add_argument("--frames", type=int, default=5)
+    p.add_argument("--nbins", type=int, default=200)
+    p.add_argument("--n-memory", type=int, default=50000)
+    p.add_argument("--n-interrdf", default="2000,3000,5000",
+                   help="sizes for InterRDF memory (10,000 beads already peaks near 16 GB)")
+    p.add_argument("--json", action="store_true")
+    a = p.parse_args(argv)
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+
+    report = {"timing": timing(a.n_time, a.frames, a.nbins), "memory": []}
+    sizes = [int(s) for s in a.n_interrdf.split(",") if s]
+    for n in sizes:
+        report["memory"].append(memory("interrdf", n, a.nbins))
+        report["memory"].append(memory("kirkwoodbuff", n, a.nbins))
+    report["memory"].append(memory("kirkwoodbuff", a.n_memory, a.nbins))
+    if sizes:
+        last = [m for m in report["memory"] if m["which"] == "interrdf"][-1]
+        scale = (a.n_memory / last["n_beads"]) ** 2
+        report["interrdf_extrapolated_MB_at_n_memory"] = last["tracemalloc_peak_MB"] * scale
+    if a.json:
+        print(json.dumps(report, indent=2))
+    else:
+        t = report["timing"]
+        print(f"RDF pass, {t['n_beads']} beads x {t['frames']} frames, {t['nbins']} bins to "
+              f"half the box ({t['rmax']:.1f} Å):")
+        print(f"  InterRDF {t['t_interrdf_s']:.2f} s, KirkwoodBuff {t['t_kirkwoodbuff_s']:.2f} s, "
+              f"speed ratio {t['speed_ratio']:.2f} (RDFs agree to {t['max_abs_rdf_difference']:.1e})")
+        for m in report["memory"]:
+            print(f"  {m['which']:>12s} N={m['n_beads']:>6d}: {m['seconds']:.1f} s, peak "
+                  f"{m['tracemalloc_peak_MB']:.0f} MB (tracemalloc), "
+                  f"{m['rss_peak_above_baseline_MB']:.0f} MB (RSS above baseline)")
+        if "interrdf_extrapolated_MB_at_n_memory" in report:
+            print(f"  InterRDF at N={a.n_memory} (N^2 extrapolation): "
+                  f"{report['interrdf_extrapolated_MB_at_n_memory']:.0f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

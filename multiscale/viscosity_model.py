@@ -1,0 +1,213 @@
+"""The calibrated SPH viscosity model: fit from viscometer sweeps, predict, invert.
+
+The seed report (§5.2, §3.1 Eq. 2) expects the measured viscosity of the
+SPH fluid to follow the invariances :math:`\\hat\\nu/q_1`, :math:`\\hat\\nu/c_0`
+and :math:`\\hat\\nu/h` constant at fixed others, i.e.
+
+.. math::
+
+    \\hat\\nu = C\\, q_1\\, c_0\\, h \\qquad (m^2/s)
+
+and this module fits that *linear* model and a *power law*
+:math:`\\hat\\nu = C\\, q_1^a\\, c_0^b\\, h^c` (least squares on
+:math:`\\log\\hat\\nu`) to the completed points of a sweep table, keeps the
+linear one unless the data demand the power law (an exponent more than 3
+standard errors and 0.03 away from 1 *and* a linear-model RMS residual above
+3 %), and records residuals and the range of every parameter the fit saw.
+
+The model file ``data/sph_viscosity_model.json`` holds, per dimension::
+
+    {"C": ..., "exponents": {"q1": a, "c0": b, "spacing": c},
+     "relation": "...", "valid": {"q1": [lo, hi], "c0": [...], "spacing": [...]},
+     "source": ..., "residuals": {...}, "points": [...], "provenance": {...}}
+
+``exponents`` may be absent (old files): all 1.  :func:`predict` and
+:func:`invert_q1` are what :mod:`multiscale.frameworks.sph` uses.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from multiscale.errors import ParameterError
+
+__all__ = ["exponents", "predict", "invert_q1", "invert_c0", "describe", "fit", "write_model", "MODEL_KEYS"]
+
+MODEL_KEYS = ("q1", "c0", "spacing")
+_DEMAND_SIGMA = 3.0      # an exponent must be this many standard errors from 1 ...
+_DEMAND_ABS = 0.03       # ... and this far from 1 in absolute terms ...
+_DEMAND_RMS = 0.03       # ... and the linear model's RMS relative residual above this, for the power law
+
+
+def exponents(model: Mapping) -> dict:
+    """Exponents ``{"q1": a, "c0": b, "spacing": c}`` of *model* (1 where absent)."""
+    e = model.get("exponents") or {}
+    return {k: float(e.get(k, 1.0)) for k in MODEL_KEYS}
+
+
+def predict(model: Mapping, q1: float, c0: float, spacing: float) -> float:
+    """Predicted kinematic viscosity (m²/s) of an SPH fluid with *q1* (-), *c0* (m/s), *spacing* (m)."""
+    e = exponents(model)
+    return float(model["C"]) * q1 ** e["q1"] * c0 ** e["c0"] * spacing ** e["spacing"]
+
+
+def invert_q1(model: Mapping, nu: float, c0: float, spacing: float) -> float:
+    """The ``q1`` (-) that gives kinematic viscosity *nu* (m²/s) at *c0* (m/s) and *spacing* (m)."""
+    if not (nu > 0 and math.isfinite(nu)):
+        raise ParameterError(f"kinematic viscosity must be positive and finite, got {nu!r} m^2/s")
+    e = exponents(model)
+    return (nu / (float(model["C"]) * c0 ** e["c0"] * spacing ** e["spacing"])) ** (1.0 / e["q1"])
+
+
+def invert_c0(model: Mapping, nu: float, q1: float, spacing: float) -> float:
+    """The ``c0`` (m/s) that gives kinematic viscosity *nu* (m²/s) at *q1* (-) and *spacing* (m)."""
+    if not (nu > 0 and math.isfinite(nu)):
+        raise ParameterError(f"kinematic viscosity must be positive and finite, got {nu!r} m^2/s")
+    e = exponents(model)
+    return (nu / (float(model["C"]) * q1 ** e["q1"] * spacing ** e["spacing"])) ** (1.0 / e["c0"])
+
+
+def describe(model: Mapping) -> str:
+    """One-line formula of *model* with its validity ranges (for ``relation`` strings)."""
+    e = exponents(model)
+    if all(abs(v - 1.0) < 1e-12 for v in e.values()):
+        formula = f"nu = {float(model['C']):.4g} q1 c0 h"
+    else:
+        formula = (f"nu = {float(model['C']):.4g} q1^{e['q1']:.3f} c0^{e['c0']:.3f} h^{e['spacing']:.3f}")
+    valid = model.get("valid") or {}
+    ranges = ", ".join(f"{k} in [{v[0]:.3g}, {v[1]:.3g}]" for k, v in valid.items()
+                       if isinstance(v, (list, tuple)) and len(v) == 2)
+    return formula + (f" (valid {ranges})" if ranges else "")
+
+
+def _design(rows: Sequence[Mapping], free: bool):
+    X = np.log(np.array([[r[k] for k in MODEL_KEYS] for r in rows], dtype=float))
+    y = np.log(np.array([r["nu"] for r in rows], dtype=float))
+    if free:
+        A = np.column_stack([np.ones(len(rows)), X])
+        return A, y
+    return np.ones((len(rows), 1)), y - X.sum(axis=1)
+
+
+def _lstsq(A, y):
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ coef
+    dof = max(1, len(y) - A.shape[1])
+    s2 = float(res @ res) / dof
+    try:
+        cov = s2 * np.linalg.inv(A.T @ A)
+    except np.linalg.LinAlgError:
+        cov = np.full((A.shape[1], A.shape[1]), np.nan)
+    return coef, np.sqrt(np.clip(np.diag(cov), 0, None)), res
+
+
+def fit(rows: Sequence[Mapping], *, estimator: str = "nu_fit", dimension: int = 2,
+        source: str = "multiscale sweep", force: str | None = None) -> dict:
+    """Fit the viscosity model to sweep rows.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Each with ``q1`` (-), ``c0`` (m/s), ``spacing`` (m) and ``nu`` (m²/s,
+        the measured viscosity); extra keys (``hash``, ``nu_fit_stderr``) are
+        kept in the residual table.
+    estimator : str
+        Name of the measured viscosity used (recorded only).
+    dimension : int
+    source : str
+        Where the data came from (recorded).
+    force : {"linear", "power"}, optional
+        Skip the choice.
+
+    Returns
+    -------
+    dict
+        One ``by_dimension`` entry of the model file (see module docstring).
+    """
+    rows = [dict(r) for r in rows if all(np.isfinite(float(r.get(k, np.nan))) and float(r[k]) > 0
+                                         for k in (*MODEL_KEYS, "nu"))]
+    if len(rows) < 2:
+        raise ParameterError(f"the viscosity fit needs at least 2 completed points, got {len(rows)}; "
+                             "run a sweep over q1, c0 and h first")
+    A, y = _design(rows, free=False)
+    (lc,), (lc_err,), res_lin = _lstsq(A, y)
+    linear = {"C": math.exp(lc), "C_rel_stderr": float(lc_err),
+              "exponents": {k: 1.0 for k in MODEL_KEYS}}
+    varied = [k for k in MODEL_KEYS if len({round(math.log(r[k]), 9) for r in rows}) > 1]
+    power = None
+    if varied and len(rows) > len(varied) + 1:
+        cols = [0] + [1 + MODEL_KEYS.index(k) for k in varied]
+        Af, yf = _design(rows, free=True)
+        # parameters held constant keep exponent 1 (their effect cannot be seen)
+        fixed = sum(np.log([r[k] for r in rows]) for k in MODEL_KEYS if k not in varied) \
+            if len(varied) < len(MODEL_KEYS) else 0.0
+        coef, err, res_pow = _lstsq(Af[:, cols], yf - fixed)
+        ex = {k: 1.0 for k in MODEL_KEYS}
+        ex_err = {k: 0.0 for k in MODEL_KEYS}
+        for i, k in enumerate(varied):
+            ex[k], ex_err[k] = float(coef[1 + i]), float(err[1 + i])
+        power = {"C": math.exp(coef[0]), "C_rel_stderr": float(err[0]), "exponents": ex, "exponent_stderr": ex_err}
+
+    def rel(r_log):
+        return np.expm1(-np.asarray(r_log))  # predicted/measured - 1 ... sign: (pred - meas)/meas
+
+    rms_lin = float(np.sqrt(np.mean(rel(res_lin) ** 2)))
+    demanded = False
+    if power is not None:
+        rms_pow = float(np.sqrt(np.mean(rel(res_pow) ** 2)))
+        demanded = rms_lin > _DEMAND_RMS and any(
+            abs(power["exponents"][k] - 1) > max(_DEMAND_SIGMA * power["exponent_stderr"][k], _DEMAND_ABS)
+            for k in varied)
+    choice = force or ("power" if demanded else "linear")
+    if choice == "power" and power is None:
+        raise ParameterError("a power-law fit needs more points than varied parameters + 1; "
+                             "use --force linear or add points")
+    chosen = power if choice == "power" else linear
+    model = {"C": chosen["C"], "exponents": chosen["exponents"]}
+    valid = {k: [float(min(r[k] for r in rows)), float(max(r[k] for r in rows))] for k in MODEL_KEYS}
+    model["valid"] = valid
+    pts = []
+    for r in rows:
+        pred = predict(model, r["q1"], r["c0"], r["spacing"])
+        pts.append({**{k: r[k] for k in r if k in (*MODEL_KEYS, "hash", "nu_fit_stderr", "gap", "wall_speed")},
+                    "nu": r["nu"], "predicted": pred, "relative_residual": pred / r["nu"] - 1.0})
+    resid = np.array([p["relative_residual"] for p in pts])
+    out = {
+        "C": chosen["C"],
+        "exponents": chosen["exponents"],
+        "form": choice,
+        "relation": "",
+        "valid": valid,
+        "estimator": estimator,
+        "source": source,
+        "residuals": {"rms": float(np.sqrt(np.mean(resid ** 2))), "max_abs": float(np.max(np.abs(resid))),
+                      "n_points": len(pts)},
+        "alternatives": {
+            "linear": {**linear, "rms_relative_residual": rms_lin},
+            **({"power": {**power, "rms_relative_residual": rms_pow}} if power is not None else {}),
+        },
+        "choice_rule": (f"power law only if an exponent is > {_DEMAND_SIGMA:g} stderr and > {_DEMAND_ABS:g} "
+                        f"from 1 and the linear RMS residual exceeds {_DEMAND_RMS:.0%}"),
+        "points": pts,
+        "dimension": dimension,
+    }
+    out["relation"] = f"calibrated ({choice}, {len(pts)} viscometer points, {estimator}): " + describe(out)
+    return out
+
+
+def write_model(path: str | Path, entry: Mapping, *, dimension: int = 2, provenance: Mapping | None = None) -> Path:
+    """Write (or update the *dimension* entry of) a model file atomically."""
+    from multiscale.results import write_text_atomic
+
+    path = Path(path)
+    data = json.loads(path.read_text()) if path.exists() else {}
+    e = exponents(entry)
+    data["model"] = "nu = C q1^a c0^b h^c (exponents per dimension; a = b = c = 1 is the report's linear model)"
+    data.setdefault("by_dimension", {})[str(dimension)] = {**entry, **({"provenance": dict(provenance)} if provenance else {})}
+    data["by_dimension"][str(dimension)]["exponents"] = e
+    return write_text_atomic(path, json.dumps(data, indent=2, default=float) + "\n")

@@ -1,0 +1,105 @@
+"""multiscale report: Richardson extrapolation, cheapest-resolution logic, real viscometer ladder, KBI table."""
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from multiscale import report
+from multiscale._paths import data_dir
+
+ROOT = Path(report.__file__).resolve().parents[1]
+HAVE_MIXTURE = (data_dir() / "martini_mixture.gro").exists() and (data_dir() / "martini_mixture.xtc").exists()
+
+
+def _cli(*args, timeout=300):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "multiscale", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+# ------------------------------------------------------------------ pure logic
+def test_richardson_recovers_a_power_law_limit():
+    n = np.array([8, 16, 24, 32, 48])
+    v = 3.0e-5 * (1 + 2.0 * n ** -1.5)
+    r = report.richardson(n, v)
+    assert r["method"] == "richardson"
+    assert r["value"] == pytest.approx(3.0e-5, rel=1e-9)
+    assert r["order"] == pytest.approx(1.5, rel=1e-6)
+
+
+def test_richardson_falls_back_on_the_finest_value_when_not_monotone():
+    r = report.richardson([8, 16, 32], [1.0, 1.2, 1.1])
+    assert r == {"value": 1.1, "order": r["order"], "method": "finest"}
+    assert report.richardson([8, 16], [1.0, 1.1])["method"] == "finest"
+
+
+def test_cheapest_needs_every_finer_rung_within_tolerance():
+    rows = [{"resolution": 8, "err": 0.015, "wall_time": 1.0, "particle_steps": 1},
+            {"resolution": 16, "err": 0.03, "wall_time": 4.0, "particle_steps": 4},
+            {"resolution": 32, "err": 0.008, "wall_time": 16.0, "particle_steps": 16},
+            {"resolution": 64, "err": 0.001, "wall_time": 64.0, "particle_steps": 64}]
+    best = report.cheapest(rows, "err")
+    assert best["5%"]["resolution"] == 8
+    assert best["2%"]["resolution"] == 32     # 8 is within 2 % but 16 is not: not a reliable choice
+    assert best["1%"]["resolution"] == 32
+    assert report.cheapest(rows, "err", thresholds=(0.0001,))["0%"] is None
+
+
+def test_markdown_table_formats_missing_values():
+    md = report.markdown_table([{"a": 1.23456, "b": float("nan")}], [("a", "A", ".2f"), ("b", "B", ".1%")])
+    assert md.splitlines()[2] == "| 1.23 | — |"
+
+
+# ------------------------------------------------------------------ real runs
+def test_viscometer_report_on_a_small_ladder(tmp_path):
+    res = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)
+    rows = res["rows"]
+    assert [r["resolution"] for r in rows] == [8, 10]
+    assert all(r["status"] == "done" for r in rows), [r["reason"] for r in rows]
+    for r in rows:
+        assert r["wall_time"] > 0 and r["particle_steps"] == r["n_particles"] * r["n_steps"] > 0
+        assert abs(r["err_fit_target"]) < 0.10     # the encoding holds the oil's viscosity
+    assert rows[1]["n_particles"] > rows[0]["n_particles"]
+    assert res["reference"]["nu_fit"]["method"] == "finest"
+    assert rows[1]["err_fit"] == 0.0
+    with open(res["paths"]["csv"]) as fh:
+        table = list(csv.DictReader(fh))
+    assert [int(t["resolution"]) for t in table] == [8, 10]
+    md = Path(res["paths"]["markdown"]).read_text()
+    assert "| N across gap |" in md and "Cheapest resolution" in md
+    assert Path(res["paths"]["plot"]).stat().st_size > 10_000
+    # a second report reuses the finished rungs (resumable through the sweep's point files)
+    again = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)
+    assert [r["wall_time"] for r in again["rows"]] == [r["wall_time"] for r in rows]
+
+
+@pytest.mark.skipif(not HAVE_MIXTURE, reason="data/martini_mixture.gro/.xtc not shipped yet")
+def test_kbi_report_on_the_shipped_mixture(tmp_path):
+    res = report.kbi_report(tmp_path, frames=(2, 4), log=None, nbins=60)
+    rows = res["rows"]
+    assert [r["frames"] for r in rows] == [2, 2, 2, 4, 4, 4]
+    assert [r["pair"] for r in rows[:3]] == ["W-W", "W-P1", "P1-P1"]
+    for r in rows[3:]:
+        assert r["deviation"] == 0.0          # the largest frame count is the reference
+    for r in rows:
+        assert np.isfinite(r["G_inf"]) and r["time"] > 0
+        assert -5.0 < r["G_inf"] < 5.0        # nm^3: a liquid's KBIs are a few bead volumes
+    md = Path(res["paths"]["markdown"]).read_text()
+    assert "G∞" in md and "W-P1" in md
+    assert Path(res["paths"]["plot"]).stat().st_size > 10_000
+
+
+@pytest.mark.skipif(not HAVE_MIXTURE, reason="data/martini_mixture.gro/.xtc not shipped yet")
+def test_cli_report_kbi_and_bad_input(tmp_path):
+    proc = _cli("report", "kbi", "--frames", "2,3", "--bins", "40", "--out", str(tmp_path), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "| frames |" in proc.stdout
+    assert (tmp_path / "kbi_report.csv").exists() and (tmp_path / "kbi_report.png").exists()
+    bad = _cli("report", "viscometer", "--resolutions", "8,x", "--out", str(tmp_path / "no"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "no").exists()

@@ -1,0 +1,176 @@
+"""Calibrate the SPH viscosity model from the report's control-variables sweep.
+
+1. Runs (or resumes) ``multiscale sweep sph --design control-variables``:
+   U0, d, q1, c0, h each at x/x̄ = 0.1, 0.2, 0.5, 2, 5, 10 around the quick
+   cell (q1 = 10, c0 = 0.2 m/s, h = 5e-5 m, d = 1 mm, U0 = 1 mm/s), 31 points.
+2. Fits ν̂ = C q1 c0 h (or the power law C q1^a c0^b h^c if the data demand it,
+   :func:`multiscale.viscosity_model.fit`) to the converged points of the q1,
+   c0 and h axes (the U0 and d axes test invariances the model does not have
+   parameters for: their residuals are reported, not fitted).  Points whose
+   residual exceeds ``--tolerance`` are dropped one at a time from the ends of
+   their axis, which narrows the validity range instead of bending the fit.
+3. Writes ``data/sph_viscosity_model.json`` (``--model``) and a Markdown
+   summary ``OUT/calibration.md``.
+4. With ``--check NU1,NU2,...``: the closed loop -- runs the quick viscometer
+   on a fluid of each viscosity encoded with the new model and prints the
+   error of ν̂ fit.
+
+Usage::
+
+    python workflows/calibrate_sph.py --out out/calibrate_sph --workers 2
+    python workflows/calibrate_sph.py --out out/calibrate_sph --check 7e-6,2.5e-5,6e-5
+
+About 5-10 minutes on 2 cores (8 of the 31 points are refused up front:
+2 or 4 particles across the gap, or predicted longer than --max-wall-time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from multiscale import sweep, viscosity_model as vm  # noqa: E402
+from multiscale.results import provenance, write_text_atomic  # noqa: E402
+
+FIT_AXES = (None, "q1", "c0", "spacing")
+
+
+def fit_rows(table: dict, estimator: str = "nu_fit") -> tuple[list[dict], list[dict]]:
+    """(rows for the fit: q1/c0/h axes + reference, converged; rows of the invariance axes U0/d)."""
+    fit, inv = [], []
+    for i in range(len(table["hash"])):
+        if table["status"][i] != "done":
+            continue
+        r = {"hash": str(table["hash"][i]), "axis": str(table["axis"][i]) or None, "level": float(table["level"][i]),
+             "q1": float(table["q1"][i]), "c0": float(table["c0"][i]), "spacing": float(table["spacing"][i]),
+             "gap": float(table["gap"][i]), "wall_speed": float(table["wall_speed"][i]),
+             "nu": float(table[estimator][i]), "nu_fit_stderr": float(table["nu_fit_stderr"][i]),
+             "converged": bool(table["converged"][i]), "reynolds": float(table["reynolds"][i]),
+             "mach": float(table["mach"][i])}
+        if not (r["nu"] > 0 and math.isfinite(r["nu"])):
+            continue
+        (fit if r["axis"] in FIT_AXES and r["converged"] else inv).append(r)
+    return fit, inv
+
+
+def trim(rows: list[dict], tolerance: float, estimator: str, force: str | None):
+    """Fit; while the worst residual exceeds *tolerance*, drop the worst end-of-axis point and refit."""
+    dropped = []
+    while True:
+        entry = vm.fit(rows, estimator=estimator, force=force)
+        worst = max(entry["points"], key=lambda p: abs(p["relative_residual"]))
+        if abs(worst["relative_residual"]) <= tolerance or len(rows) <= 4:
+            return entry, dropped
+        # only the outermost level of an axis may go (the validity range shrinks from its ends)
+        ends = []
+        for axis in ("q1", "c0", "spacing"):
+            on = sorted((r for r in rows if r["axis"] == axis), key=lambda r: r["level"])
+            ends += [on[0], on[-1]] if on else []
+        cand = [r for r in ends if r["hash"] == worst["hash"]]
+        if not cand:
+            return entry, dropped
+        rows = [r for r in rows if r["hash"] != worst["hash"]]
+        dropped.append({**cand[0], "relative_residual": worst["relative_residual"]})
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/calibrate_sph", help="sweep directory")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--max-wall-time", type=float, default=600.0, help="refuse points predicted longer (s)")
+    ap.add_argument("--estimator", choices=("nu_fit", "nu_half"), default="nu_fit")
+    ap.add_argument("--tolerance", type=float, default=0.05, help="largest accepted relative residual")
+    ap.add_argument("--force", choices=("linear", "power"), help="skip the linear/power-law choice")
+    ap.add_argument("--model", default=str(ROOT / "data" / "sph_viscosity_model.json"))
+    ap.add_argument("--no-write", action="store_true", help="fit and report, leave the model file alone")
+    ap.add_argument("--check", help="closed-loop targets NU1,NU2,... (m^2/s) to verify after the refit")
+    args = ap.parse_args(argv)
+
+    out = Path(args.out)
+    points = sweep.control_variables("sph")
+    meta = {"framework": "sph", "design": "control-variables", "varied": list(sweep.DESIGN_PARAMS["sph"]),
+            "reference": {k: sweep.REFERENCE["sph"][k] for k in sweep.DESIGN_PARAMS["sph"]}, "preset": "quick"}
+    summary = sweep.execute(points, out, workers=args.workers, resume=True, max_wall_time=args.max_wall_time,
+                            meta=meta, log=lambda s: print(s, file=sys.stderr, flush=True))
+    print(f"sweep: {summary.n_points} points, {summary.done} run now, {summary.skipped} reused, "
+          f"{summary.n_failed} failed/refused, {summary.wall_time:.0f} s")
+    for key, why in summary.failed.items():
+        print(f"  {key}: {why[:200]}")
+    table = sweep.load_table(out)["table"]
+    rows, inv = fit_rows(table, args.estimator)
+    entry, dropped = trim(rows, args.tolerance, args.estimator, args.force)
+    entry["source"] = (f"multiscale sweep --design control-variables (quick cell, {entry['residuals']['n_points']} "
+                       f"points, {args.estimator}); workflows/calibrate_sph.py")
+    entry["q1_centre"] = math.sqrt(entry["valid"]["q1"][0] * entry["valid"]["q1"][1])
+    entry["dropped"] = dropped
+    entry["invariance_checks"] = [{**{k: r[k] for k in ("hash", "axis", "level", "gap", "wall_speed", "nu",
+                                                         "reynolds", "mach", "converged")},
+                                   "relative_residual": vm.predict(entry, r["q1"], r["c0"], r["spacing"]) / r["nu"] - 1}
+                                  for r in inv]
+    entry["relation"] = (f"calibrated ({entry['form']}, {entry['residuals']['n_points']} viscometer points, "
+                         f"{args.estimator}, RMS residual {entry['residuals']['rms']:.1%}): " + vm.describe(entry))
+    lines = [f"# SPH viscosity model calibration", "", entry["relation"], "",
+             f"linear C = {entry['alternatives']['linear']['C']:.5g} (RMS residual "
+             f"{entry['alternatives']['linear']['rms_relative_residual']:.2%})"]
+    if "power" in entry["alternatives"]:
+        pw = entry["alternatives"]["power"]
+        lines.append(f"power law C = {pw['C']:.5g}, exponents " + ", ".join(
+            f"{k} {pw['exponents'][k]:.3f} ± {pw['exponent_stderr'][k]:.3f}" for k in vm.MODEL_KEYS)
+            + f" (RMS residual {pw['rms_relative_residual']:.2%})")
+    lines += ["", f"choice: {entry['form']} ({entry['choice_rule']})", "",
+              "| axis | x/x̄ | q1 | c0 (m/s) | h (m) | ν̂ (m²/s) | model (m²/s) | residual |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    axis_of = {r["hash"]: (r["axis"], r["level"]) for r in rows + inv}
+    for p in entry["points"]:
+        ax, lv = axis_of.get(p["hash"], ("?", float("nan")))
+        lines.append(f"| {ax or 'reference'} | {lv:g} | {p['q1']:g} | {p['c0']:g} | {p['spacing']:g} | {p['nu']:.4g} | "
+                     f"{p['predicted']:.4g} | {p['relative_residual']:+.2%} |")
+    if dropped:
+        lines += ["", "Dropped from the fit (residual above tolerance; outside the validity range):", ""]
+        lines += [f"- {d['axis']} x{d['level']:g} (q1 = {d['q1']:g}, c0 = {d['c0']:g}, h = {d['spacing']:g}): "
+                  f"{d['relative_residual']:+.1%}" for d in dropped]
+    lines += ["", "Not fitted: the U0 and d axes (invariance checks) and unconverged points", "",
+              "| axis | x/x̄ | ν̂ (m²/s) | Re | Ma | converged | model residual |", "|---|---:|---:|---:|---:|---|---:|"]
+    lines += [f"| {c['axis']} | {c['level']:g} | {c['nu']:.4g} | {c['reynolds']:.3g} | {c['mach']:.3g} | "
+              f"{c['converged']} | {c['relative_residual']:+.2%} |" for c in entry["invariance_checks"]]
+    lines += ["", "Validity range: " + ", ".join(f"{k} in [{v[0]:.3g}, {v[1]:.3g}]" for k, v in entry["valid"].items())]
+    report = "\n".join(lines) + "\n"
+    write_text_atomic(out / "calibration.md", report)
+    print(report)
+    if not args.no_write:
+        vm.write_model(args.model, entry, provenance={k: v for k, v in provenance(sweep=str(out)).items()
+                                                      if k not in ("argv",)})
+        print(f"wrote {args.model}")
+    if args.check:
+        return closed_loop([float(x) for x in args.check.split(",")])
+    return 0
+
+
+def closed_loop(targets) -> int:
+    """Quick viscometer on fluids of the target viscosities encoded with the (new) model; error of ν̂ fit."""
+    import importlib
+
+    import multiscale as ms
+    from multiscale.frameworks import sph
+
+    importlib.reload(sph)   # pick up the model file just written
+    worst = 0.0
+    for nu in targets:
+        enc = ms.generic(ms.Fluid(name="check", density=1000.0, kinematic_viscosity=nu), framework="sph")
+        res = ms.Viscometer(enc).run()
+        err = res.nu_fit / nu - 1
+        worst = max(worst, abs(err))
+        print(f"closed loop: nu = {nu:.4g} m^2/s -> q1 = {enc.params['q1']:.4g}, c0 = {enc.params['c0']:.4g} m/s, "
+              f"nu_fit = {res.nu_fit:.4g} ({err:+.2%}), converged = {res.converged}, {res.wall_time:.1f} s")
+    print(f"closed loop: worst error {worst:.2%}")
+    return 0 if worst <= 0.05 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
