@@ -9,8 +9,9 @@ Same frames, same range (half the box) and the same bins.  Reports
   of InterRDF at the sizes where it fits (``--n-interrdf``; its full N×N
   distance matrix at half-box range grows as N², so the 50,000-bead figure
   is extrapolated from those sizes rather than run), each measured in a
-  fresh subprocess (``resource`` peak RSS above the baseline and
-  ``tracemalloc`` peak of NumPy allocations).
+  fresh subprocess (peak RSS above the baseline from ``/proc/self/status``
+  after resetting the high-water mark, and the ``tracemalloc`` peak of
+  NumPy allocations).
 
 Usage::
 
@@ -73,7 +74,22 @@ sys.path.insert(0, {bench!r})
 from kbi_vs_mdanalysis import universe
 which, n, nbins = {which!r}, {n}, {nbins}
 u, box = universe(n, 1)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def status(key):
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key):
+                return int(line.split()[1])  # kB
+
+
+try:  # reset the RSS high-water mark (ru_maxrss survives exec from the parent)
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")
+    base = status("VmRSS")
+except OSError:
+    status = None
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 tracemalloc.start()
 t0 = time.perf_counter()
 if which == "kirkwoodbuff":
@@ -84,7 +100,7 @@ else:
     InterRDF(u.atoms, u.atoms, nbins=nbins, range=(0.0, 0.5 * box)).run()
 dt = time.perf_counter() - t0
 _, peak = tracemalloc.get_traced_memory()
-rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+rss = status("VmHWM") if status else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({{"which": which, "n_beads": n, "seconds": dt,
                   "tracemalloc_peak_MB": peak / 2**20,
                   "rss_peak_above_baseline_MB": (rss - base) / 1024}}))

@@ -2,13 +2,12 @@
 
 import argparse
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from multiscale.errors import (FileFormatError, InputError, MissingFileError, ParameterError,
+from multiscale.errors import (FileFormatError, MissingFileError, ParameterError,
                                SelectionError)
 
 from _analysis_helpers import memory_universe

@@ -14,7 +14,6 @@ T, RHO = 2.0, 0.5
 
 
 def lj_deck(n_cells, rho, steps, seed, dump=None, every=100):
-    a = (4.0 / rho) ** (1.0 / 3.0)          # fcc lattice constant
     lines = [
         "units lj", "atom_style atomic", "boundary p p p",
         f"lattice fcc {rho}",
@@ -31,14 +30,12 @@ def lj_deck(n_cells, rho, steps, seed, dump=None, every=100):
     if dump:
         lines += [f"dump d all custom {every} {dump} id x y z", "dump_modify d sort id"]
     lines += [f"run {steps}"]
-    del a
     return "\n".join(lines) + "\n"
 
 
 @pytest.mark.slow
 def test_one_plus_rho_G_equals_compressibility(tmp_path):
     import MDAnalysis as mda
-    from MDAnalysis.coordinates.LAMMPS import DumpReader  # noqa: F401
 
     from multiscale.analysis import KirkwoodBuff
     from multiscale.engine import run_deck

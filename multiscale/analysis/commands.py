@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from pathlib import Path
 
 from ..errors import FileFormatError, MissingFileError, ParameterError, SelectionError
