@@ -144,7 +144,8 @@ def run_case(c: Case, *, max_wall_time: float | None = None, plan_only: bool = F
     ok, why = bounded(res)
     row.update(outcome="completed" if ok else "unbounded", bounded=why, actual_steps=res.n_steps,
                actual_wall_time=wall, cpu_time=time.process_time() - cpu0,
-               predicted_for_actual_steps=p.predict(res.n_steps), nu_fit=res.nu_fit,
+               predicted_for_actual_steps=p.predict(res.n_steps),
+               predicted_cpu_for_actual_steps=p.predict(res.n_steps, loaded=False), nu_fit=res.nu_fit,
                nu_ratio=res.nu_fit / enc.nu_predicted if enc.nu_predicted else float("nan"),
                nu_fit_stderr=res.nu_fit_stderr, profile_rms=res.profile_rms, slip_top=res.slip_top,
                slip_bottom=res.slip_bottom, converged=res.converged, reynolds=res.reynolds, mach=res.mach,
@@ -157,23 +158,25 @@ def _g(x, fmt=".3g"):
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| case | dt (s) | limiting | predicted steps / wall (s) | actual steps / wall (s) [pred. for those steps] "
-            "| outcome | nu_fit/nu_pred | rms | slip top/bottom |")
-    lines = [head, "|---" * 9 + "|"]
+    """Markdown table: plan (dt, limiting criterion, predicted cost) against the run (actual cost, outcome)."""
+    head = ("| case | dt (s) | limiting | predicted steps | predicted wall s (load) | actual steps | actual wall s "
+            "| actual CPU s [idle-core prediction] | outcome | nu_fit/nu_pred | rms | slip top/bottom |")
+    lines = [head, "|---" * 12 + "|"]
     for r in rows:
         if r["outcome"] == "refused":
-            lines.append(f"| {r['case']} | - | - | - | - | refused: {r['reason']} | - | - | - |")
+            lines.append(f"| {r['case']} | - | - | - | - | - | - | - | refused: {r['reason']} | - | - | - |")
             continue
-        pred = f"{r['predicted_steps']} / {_g(r['predicted_wall_time'], '.1f')}"
-        act = (f"{r.get('actual_steps')} / {_g(r.get('actual_wall_time'), '.1f')} [{_g(r.get('predicted_for_actual_steps'), '.1f')}]"
-               if "actual_steps" in r else "-")
+        pred = f"{_g(r['predicted_wall_time'], '.1f')} (x{_g(r.get('load_factor'), '.2g')})"
         outcome = r["outcome"]
         if outcome == "unstable":
             outcome = f"unstable ({r['criterion']} at step {r['step']})"
         elif outcome == "unbounded":
             outcome = f"UNBOUNDED: {r['bounded']}"
+        cpu = (f"{_g(r.get('cpu_time'), '.1f')} [{_g(r.get('predicted_cpu_for_actual_steps'), '.1f')}]"
+               if "cpu_time" in r else "-")
         slips = f"{_g(r.get('slip_top'))}/{_g(r.get('slip_bottom'))}" if "slip_top" in r else "-"
-        lines.append(f"| {r['case']} | {_g(r['dt'])} | {r['limiting']} | {pred} | {act} | {outcome} | "
+        lines.append(f"| {r['case']} | {_g(r['dt'])} | {r['limiting']} | {r['predicted_steps']} | {pred} | "
+                     f"{r.get('actual_steps', '-')} | {_g(r.get('actual_wall_time'), '.1f')} | {cpu} | {outcome} | "
                      f"{_g(r.get('nu_ratio'))} | {_g(r.get('profile_rms'))} | {slips} |")
     return "\n".join(lines)
 

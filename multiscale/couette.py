@@ -310,6 +310,8 @@ def velocity(t_star, y_star, *, terms=None):
 
 
 velocity.half_point = 0.5
+#: t* after which the slowest mode, exp(-pi^2 t*), is below 0.3 %
+velocity.steady_fourier = 0.6
 
 
 def velocity_lees_edwards(t_star, y_star):
@@ -383,6 +385,10 @@ def velocity_lees_edwards(t_star, y_star):
 
 
 velocity_lees_edwards.half_point = 0.75
+#: slowest mode exp(-4 pi^2 t*) below 0.3 % -- four times sooner than between walls
+velocity_lees_edwards.steady_fourier = 0.15
+#: u(1 - y*) = -u(y*): the half-time signal can average the two mirror points
+velocity_lees_edwards.odd_about_centre = True
 
 
 # ---------------------------------------------------------------------------

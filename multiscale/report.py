@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import sys
 import time
@@ -185,8 +184,8 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
     points = grid("sph", [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu})
     meta = {"framework": "sph", "design": "resolution ladder", "varied": ["resolution"],
             "reference": {"resolution": resolutions[-1]}, "fluid": name}
-    summary = execute(points, out / "viscometer_runs", workers=workers, resume=resume, max_wall_time=max_wall_time,
-                      plot=False, meta=meta, log=log)
+    summary = execute(points, out / "viscometer_runs", workers=workers, resume=resume, retry_failed=True,
+                      max_wall_time=max_wall_time, plot=False, meta=meta, log=log)
     from multiscale.sweep import load_table
 
     t = load_table(summary.table)["table"]
@@ -220,12 +219,16 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
           f"({ref['nu_half']['method']}, p = {ref['nu_half']['order']:.2f}); 'fit vs target' is against the "
           "viscosity asked for (includes the viscosity-model error).", "",
           markdown_table(rows, VISC_COLUMNS), "", "Cheapest resolution meeting each tolerance (and every finer rung too):",
-          "", "| tolerance | ν̂ fit vs extrapolated | ν̂ half vs extrapolated | ν̂ fit vs target |", "|---:|---:|---:|---:|"]
+          "", f"| tolerance | ν̂ fit vs {_refname(ref['nu_fit'])} | ν̂ half vs {_refname(ref['nu_half'])} | "
+          "ν̂ fit vs target |", "|---:|---:|---:|---:|"]
     for thr in (f"{x:.0%}" for x in THRESHOLDS):
         cells = []
         for k in ("fit", "half", "fit_vs_target"):
             b = best[k][thr]
-            cells.append("not met" if b is None else f"N = {b['resolution']} ({b['wall_time']:.1f} s)")
+            is_ref = b is not None and k != "fit_vs_target" and ref["nu_" + k]["method"] == "finest" \
+                and b["resolution"] == done[-1]["resolution"]
+            cells.append("not met" if b is None else
+                         f"N = {b['resolution']} ({b['wall_time']:.1f} s)" + (" = the reference itself" if is_ref else ""))
         md.append(f"| {thr} | " + " | ".join(cells) + " |")
     failed = [r for r in rows if r["status"] != "done"]
     if failed:
@@ -236,6 +239,10 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png")
     return {"rows": rows, "reference": ref, "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
+
+
+def _refname(r: dict) -> str:
+    return "Richardson" if r["method"] == "richardson" else "finest rung"
 
 
 def _int(x) -> int:
@@ -353,7 +360,7 @@ def kbi_report(out: str | Path, *, topology: str | None = None, trajectory: str 
     csvp = _write_csv(out / "kbi_report.csv", rows, keys)
     cols = (("frames", "frames", "d"), ("pair", "pair", "s"), ("time", "time (s)", ".2f"),
             ("G_inf", f"G∞ ({unit})", ".4f"), ("G_inf_err", f"block error ({unit})", ".4f"),
-            ("deviation", f"G∞ − G∞(all) ({unit})", "+.4f"), ("relative_deviation", "|rel. dev.|", ".1%"))
+            ("deviation", f"G∞ − G∞(all) ({unit})", "+.4f"), ("relative_deviation", "rel. deviation", ".1%"))
     md = [f"# Kirkwood–Buff integrals: error against frames analysed", "",
           f"{Path(topology).name} / {Path(trajectory).name}: {total} frames, species "
           + ", ".join(f"{nm} ({s!r}, {len(g)} particles)" for nm, s, g in zip(names, selections, groups))

@@ -43,7 +43,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from multiscale.errors import BudgetError, InputError, InstabilityError, LammpsError, ParameterError
+from multiscale.errors import InputError, InstabilityError, LammpsError, ParameterError
 
 __all__ = ["Point", "parse_vary", "parse_set", "grid", "control_variables", "run_point", "execute",
            "build_table", "load_table", "plot_sweep", "add_subcommands", "REFERENCE", "LEVELS", "SweepSummary"]
@@ -426,12 +426,14 @@ def run_point(point_dict: dict, out: str, max_wall_time: float | None = None, wa
     t0 = time.perf_counter()
     status, reason, res, visc, partial = "done", "", None, None, {}
     try:
-        visc = _viscometer(point, max_wall_time=max_wall_time, workdir=work)
-        res = visc.run(out=work / "result", plot=False)
-    except BudgetError as exc:
-        status, reason = "refused", f"BudgetError: {exc}"
-    except InputError as exc:
-        status, reason = "refused", f"{type(exc).__name__}: {exc}"
+        try:
+            visc = _viscometer(point, max_wall_time=max_wall_time, workdir=work)
+        except InputError as exc:   # the plan is refused before any LAMMPS step (BudgetError included)
+            status, reason = "refused", f"{type(exc).__name__}: {exc}"
+        else:
+            res = visc.run(out=work / "result", plot=False)
+    except InputError as exc:       # raised while running or estimating: a failure, not a refusal
+        status, reason = "failed", f"{type(exc).__name__} during the run: {exc}"
     except InstabilityError as exc:
         status, reason = "unstable", f"InstabilityError ({exc.criterion or 'watchdog'}, step {exc.step}): {exc}"
         if exc.partial_output and Path(exc.partial_output).exists():

@@ -105,6 +105,11 @@ class Setup:
     info: dict = field(default_factory=dict)
 
 
+def _steady_fo(solution) -> float:
+    """Fourier number beyond which *solution* is steady to 0.3 % (walls: 0.6)."""
+    return float(getattr(solution, "steady_fourier", STEADY_FO))
+
+
 class _StopRun(Exception):
     """Raised from the adaptive check to end the measured stage early."""
 
@@ -402,7 +407,7 @@ class Viscometer:
                 return
             fo_end = fit.nu * (fr["t"][-1] - fit.lag_time) / st.gap ** 2
             t_half = couette.half_time_constant(st.solution) * st.gap ** 2 / fit.nu
-            if fo_end >= STEADY_FO and fr["t"][-1] > _HALF_FACTOR * t_half and fit.nu_stderr < self.tolerance * fit.nu:
+            if fo_end >= _steady_fo(st.solution) and fr["t"][-1] > _HALF_FACTOR * t_half and fit.nu_stderr < self.tolerance * fit.nu:
                 raise _StopRun(step)
 
         return check
@@ -414,10 +419,14 @@ class Viscometer:
         if not len(raw["steps"]):
             return {"t": np.zeros(0), "y_star": np.zeros(0), "u": np.zeros((0, 0)), "rho": np.zeros((0, 0))}
         data = raw["data"]
-        y = data[0, :, cols.index("Coord1")]
+        y = data[0, :, cols.index("Coord1")] * st.info.get("coord_scale", 1.0)
         ystar = np.abs(y - st.y_moving) / st.gap
         order = np.argsort(ystar)
         u = data[:, order, cols.index(st.u_column)]
+        if st.info.get("remove_mean_flow"):
+            # sliding periodic images (remap v) let the box-mean velocity wander: not part of the shear flow
+            counts = data[:, order, cols.index("Ncount")] if "Ncount" in cols else np.ones_like(u)
+            u = u - (np.sum(u * counts, axis=1) / np.sum(counts, axis=1))[:, None]
         rho = data[:, order, cols.index(st.density_column)] if st.density_column in cols else np.full_like(u, np.nan)
         t = (raw["steps"] - st.step0) * st.plan.dt - st.time_offset
         keep = t > 0
@@ -449,6 +458,9 @@ class Viscometer:
         if n >= 5:
             half_y = getattr(st.solution, "half_point", 0.5)
             u_mid = np.array([np.interp(half_y, y_star, row) for row in u])
+            if getattr(st.solution, "odd_about_centre", False):
+                # average the mirror point too: half the noise of one point
+                u_mid = 0.5 * (u_mid - np.array([np.interp(1.0 - half_y, y_star, row) for row in u]))
             try:
                 nu_half, t_half = couette.nu_from_half_time(t, u_mid, st.gap, st.wall_speed, solution=st.solution)
             except ParameterError as exc:
@@ -461,16 +473,17 @@ class Viscometer:
                     # replicas are independent: their spread is the honest error bar
                     nu_err = max(nu_err, float(np.std(nu_reps, ddof=1) / math.sqrt(len(nu_reps))))
                 fo = np.clip(t - lag, 0, None) * nu_fit / st.gap ** 2
-                steady = fo >= 0.5
+                steady_fo = _steady_fo(st.solution)
+                steady = fo >= 0.8 * steady_fo
                 if steady.sum() >= 3:
                     slip = couette.steady_slip(y_star * st.gap, u[steady].mean(axis=0), st.gap, st.wall_speed,
                                                solution=st.solution)
                     slip_t, slip_b = slip.slip_top, slip.slip_bottom
                 else:
-                    notes.append(f"run ended at t* = {fo[-1]:.2f} < 0.5: no steady part for the slip")
-                converged = bool(fo[-1] >= STEADY_FO * 0.95 and nu_err < self.tolerance * nu_fit and status == "completed")
+                    notes.append(f"run ended at t* = {fo[-1]:.2f} < {0.8 * steady_fo:.2g}: no steady part for the slip")
+                converged = bool(fo[-1] >= steady_fo * 0.95 and nu_err < self.tolerance * nu_fit and status == "completed")
                 if not converged and status == "completed":
-                    notes.append(f"not converged: t* reached {fo[-1]:.2f} (need {STEADY_FO}), "
+                    notes.append(f"not converged: t* reached {fo[-1]:.2f} (need {steady_fo}), "
                                  f"stderr/nu = {nu_err / nu_fit:.3g} (tolerance {self.tolerance}); "
                                  "rerun with a longer --duration or more replicas")
             except ParameterError as exc:

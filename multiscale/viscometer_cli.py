@@ -109,7 +109,8 @@ def _cmd_viscometer(args) -> int:
     else:
         unit = "m^2/s" if enc.framework == "sph" else "rc^2/tau"
         print(f"{res.framework} viscometer: {res.n_particles} particles, {res.n_steps} steps of dt = {res.dt:.3g} "
-              f"({res.plan['limiting']}), {res.wall_time:.1f} s")
+              f"({res.plan['limiting']}), {res.wall_time:.1f} s "
+              f"(the plan predicted {visc.setup.plan.predict(res.n_steps):.1f} s for these steps)")
         if res.nu_target is not None:
             print(f"  nu_target   = {res.nu_target:.4g} {unit}")
         print(f"  nu_half     = {res.nu_half:.4g} {unit}  (t_half = {res.t_half:.4g})")

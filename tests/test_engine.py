@@ -30,7 +30,12 @@ run 300
 def test_mpi_library_found_without_env():
     libdir = engine.mpi_library_dir()
     assert libdir is not None and (libdir / "libmpi.so.12").exists()
-    assert "LD_LIBRARY_PATH" not in os.environ or str(libdir) not in os.environ["LD_LIBRARY_PATH"]
+    # a fresh interpreter with no loader path set by hand starts the engine
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    code = "from multiscale import engine; print(engine.lammps_info()['version'])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.strip()) >= 20250722
 
 
 def test_lammps_info_lists_needed_packages():

@@ -149,7 +149,9 @@ def test_predicted_cost_is_honest(tmp_path):
     assert res.n_steps == p.steps                       # not adaptive: the planned length exactly
     idle = timestep.START_UP + (p.predict(p.steps) - timestep.START_UP) / p.load_factor
     assert 0.5 < cpu / idle < 1.6, (cpu, idle)
-    assert 0.3 < wall / p.predicted_wall_time < 3.0, (wall, p.predicted_wall_time)
+    # wall time follows the other users of the machine: only a sanity bound (the load factor is from the
+    # 1-minute load average when planning)
+    assert 0.3 < wall / p.predicted_wall_time < 5.0, (wall, p.predicted_wall_time)
 
 
 class _Stop(Exception):

@@ -207,3 +207,21 @@ def test_sigkill_midway_then_resume(tmp_path):
         assert _sha(points / name) == digest
     t = sweep.load_table(tmp_path)["table"]
     assert list(t["status"]) == ["done"] * 4
+
+
+def test_sweep_on_an_external_scheduler(tmp_path):
+    """--scheduler ADDRESS: points run on someone else's cluster (here one started by the test)."""
+    import logging
+
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        pts = sweep.grid("sph", [("q1", [10.0])], fixed={"resolution": 8}, run=FAST)
+        s = sweep.execute(pts, tmp_path, scheduler=cluster.scheduler_address, log=None, plot=False)
+        assert s.done == 1 and s.n_failed == 0
+        # the cluster survives the sweep (it is not ours to close), and a second sweep reuses nothing by key
+        s2 = sweep.execute(pts, tmp_path, scheduler=cluster.scheduler_address, log=None, plot=False)
+        assert s2.done == 1 and len(cluster.scheduler.workers) == 1
+    with pytest.raises(Exception):
+        sweep.execute(pts, tmp_path / "x", scheduler="tcp://127.0.0.1:9", log=None)

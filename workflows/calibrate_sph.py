@@ -27,7 +27,6 @@ About 5-10 minutes on 2 cores (8 of the 31 points are refused up front:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path

@@ -73,6 +73,13 @@ class DPD(FrameworkBase):
         params = {"a": gr["a"], "gamma": gamma, "density": rho, "kT": 1.0, "rc": 1.0, "mass": 1.0, "dt": o["dt"]}
         return self._finish(params, fluid, n_m=n_m, rc_m=gr["rc_m"], mass_kg=gr["mass_kg"])
 
+    def viscometer_setup(self, enc: EncodedFluid, **kw):
+        """The Lees-Edwards shear cell (:mod:`multiscale.frameworks.dpd_viscometer`)."""
+        from multiscale.frameworks.dpd_viscometer import build_setup
+
+        kw["preset_name"] = kw.pop("preset", "quick")
+        return build_setup(enc, **kw)
+
     def from_params(self, params: dict, fluid: Fluid | None = None, **options) -> EncodedFluid:
         p = self.params(params)
         return self._finish(p, fluid, n_m=None, rc_m=None, mass_kg=None)
