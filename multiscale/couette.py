@@ -389,6 +389,8 @@ velocity_lees_edwards.half_point = 0.75
 velocity_lees_edwards.steady_fourier = 0.15
 #: u(1 - y*) = -u(y*): the half-time signal can average the two mirror points
 velocity_lees_edwards.odd_about_centre = True
+velocity_lees_edwards.y_label = "y* = y / Ly (sliding images)"
+velocity.y_label = "y* (distance from moving wall / d)"
 
 
 # ---------------------------------------------------------------------------

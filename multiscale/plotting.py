@@ -52,7 +52,7 @@ def viscometer_figure(res, ax=None):
             ts = max(fo[i], 0.0)
             a.plot(res.solution(np.full_like(yy, ts), yy), yy, "-", color=c, lw=1)
     a.set_xlabel("u* = u / U0")
-    a.set_ylabel("y* (distance from moving wall / d)")
+    a.set_ylabel(getattr(res.solution, "y_label", "y*"))
     a.invert_yaxis()
     a.set_title(f"{res.framework}: profiles (points) vs exact (lines)")
     a.legend(fontsize=7, loc="lower right")

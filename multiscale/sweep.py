@@ -921,6 +921,8 @@ def _cmd_sweep(args) -> int:
     if args.workers is not None and args.workers < 0:
         raise ParameterError(f"--workers must be >= 0 (0 runs in this process), got {args.workers}")
     points, meta = points_from_args(args)
+    if args.dry_run:
+        return _dry_run(points, args)
     quiet = args.quiet or args.json
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if not quiet else None
     summary = execute(points, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
@@ -930,10 +932,34 @@ def _cmd_sweep(args) -> int:
         print_json(summary.as_dict())
         return 0
     print(f"sweep {meta['framework']} ({meta['design']}): {summary.n_points} points in {summary.wall_time:.1f} s -- "
-          f"{summary.done} done, {summary.skipped} skipped by resume, {summary.n_failed} failed or refused")
+          f"{summary.done} done, {summary.skipped} skipped by resume, {summary.n_failed} failed or refused "
+          f"({summary.n_points - summary.n_failed} of {summary.n_points} done in the table)")
     for key, why in summary.failed.items():
         print(f"  {key}: {why[:300]}")
     print(f"  wrote {summary.table}, {summary.csv}" + (f", {summary.plot}" if summary.plot else ""))
+    return 0
+
+
+def _dry_run(points: Sequence[Point], args) -> int:
+    """List the points, their hashes, whether --resume would skip them and the planner's prediction."""
+    from multiscale.cli import print_json
+
+    rows = []
+    for p in points:
+        rec = read_point(point_path(args.out, p))
+        try:
+            pl = _viscometer(p, max_wall_time=args.max_wall_time, workdir=None).setup.plan
+            plan, why = f"{pl.predicted_wall_time:.0f} s ({pl.steps} steps, dt {pl.dt:.3g} {pl.limiting})", ""
+        except InputError as exc:
+            plan, why = "refused", str(exc).splitlines()[0]
+        rows.append({"hash": p.key, "label": p.label(), "inputs": p.inputs, "plan": plan, "reason": why,
+                     "on_disk": rec["point"]["status"] if rec else None})
+    if args.json:
+        print_json(rows)
+    else:
+        for r in rows:
+            disk = f" [on disk: {r['on_disk']}]" if r["on_disk"] else ""
+            print(f"{r['hash']}  {r['label']:<28} {r['plan']}{disk}" + (f"  {r['reason'][:150]}" if r["reason"] else ""))
     return 0
 
 
@@ -964,6 +990,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--max-wall-time", dest="max_wall_time", type=float, default=600.0,
                    help="refuse points predicted to take longer than this many seconds (default 600)")
     p.add_argument("--no-plot", dest="no_plot", action="store_true")
+    p.add_argument("--dry-run", dest="dry_run", action="store_true",
+                   help="list the points, their hashes and predicted run times; run nothing")
     p.add_argument("--quiet", action="store_true", help="no per-point progress lines")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(handler=_cmd_sweep)

@@ -79,6 +79,7 @@ class Plan:
     rate: float = float("nan")          # particle-steps per second assumed (idle core x ranks)
     step_overhead: float = 0.0          # seconds per step independent of the particle count
     load_factor: float = 1.0            # contention slow-down included in the prediction
+    time_unit: str = "s"                # unit of dt (s for SPH, tau for DPD)
 
     @property
     def particle_steps(self) -> float:
@@ -105,9 +106,10 @@ class Plan:
     def describe(self) -> str:
         """One line: the step, the limiting criterion with its formula, the other limits, the cost."""
         lim = next((c for c in self.criteria if c.name == self.limiting), None)
-        head = (f"dt = {self.dt:.3g} s forced (planner: {lim.dt_max:.3g} s, {self.limiting})" if self.forced and lim
-                else f"dt = {self.dt:.3g} s limited by {self.limiting}" + (f" ({lim.formula})" if lim else ""))
-        others = ", ".join(f"{c.name} {c.dt_max:.3g} s" for c in self.criteria if c.name != self.limiting)
+        u = self.time_unit
+        head = (f"dt = {self.dt:.3g} {u} forced (planner: {lim.dt_max:.3g} {u}, {self.limiting})" if self.forced and lim
+                else f"dt = {self.dt:.3g} {u} limited by {self.limiting}" + (f" ({lim.formula})" if lim else ""))
+        others = ", ".join(f"{c.name} {c.dt_max:.3g} {u}" for c in self.criteria if c.name != self.limiting)
         load = f", machine load x{self.load_factor:.2g}" if self.load_factor > 1.0 else ""
         return (f"{head}; other limits: {others or 'none'}; {self.steps} steps x {self.particles} particles = "
                 f"{self.particle_steps:.3g} particle-steps, predicted {self.predicted_wall_time:.1f} s "

@@ -103,6 +103,7 @@ class Setup:
     time_unit: str = "s"
     length_unit: str = "m"
     info: dict = field(default_factory=dict)
+    segments: list | None = None   # [(start_step, sign), ...]: wall reversals, each a new start-up
 
 
 def _steady_fo(solution) -> float:
@@ -256,7 +257,7 @@ class Viscometer:
     """
 
     def __init__(self, encoded: EncodedFluid, gap: float | None = None, wall_speed: float | None = None, *,
-                 preset: str = "quick", seed: int = 1, np: int = 1, tolerance: float = 0.02,
+                 preset: str = "quick", seed: int = 1, np: int = 1, tolerance: float | None = None,
                  duration: float | None = None, dt: float | None = None, max_wall_time: float | None = None,
                  workdir: str | os.PathLike | None = None, progress: bool = False, adaptive: bool = True,
                  **options):
@@ -264,7 +265,7 @@ class Viscometer:
             raise ParameterError("Viscometer needs an EncodedFluid: use multiscale.generic(fluid, framework=...)")
         if np < 1:
             raise ParameterError(f"--np must be >= 1, got {np}")
-        if not (0 < tolerance < 1):
+        if tolerance is not None and not (0 < tolerance < 1):
             raise ParameterError(f"tolerance must be in (0, 1), got {tolerance}")
         self.encoded = encoded
         self.framework = registry.get(encoded.framework)
@@ -274,6 +275,7 @@ class Viscometer:
         self.progress = progress
         self.workdir = Path(workdir) if workdir else None
         self._reversal: list[float] = []
+        self._temperatures: list[float] = []
         if options.get("reversal"):
             self.adaptive = False  # the reverse stage must follow a full forward stage
         for key, value in (("gap", gap), ("wall_speed", wall_speed), ("duration", duration), ("dt", dt),
@@ -293,6 +295,8 @@ class Viscometer:
             bad = re.findall(r"argument '(\w+)'", str(exc))
             raise ParameterError(f"unknown {encoded.framework} viscometer option {bad[0] if bad else str(exc)!r}; "
                                  "check the spelling against the framework's cell options") from None
+        if self.tolerance is None:  # the framework knows how noisy its fluid is (DPD: thermal noise)
+            self.tolerance = float(self.setup.info.get("tolerance", 0.02))
 
     # ----------------------------------------------------------------- export
     def export(self, directory: str | os.PathLike) -> Path:
@@ -317,6 +321,7 @@ class Viscometer:
         decks: list[str] = []
         steps_done = 0
         status, error = "completed", None
+        done_replicas = 0
         try:
             for k, seed in enumerate(st.seeds):
                 scene = st.scene_for(seed)
@@ -329,12 +334,16 @@ class Viscometer:
                     res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check, chunk=CHECK_EVERY,
                                           files=scene.files, desc=f"{st.info.get('name', 'viscometer')} {k + 1}/{len(st.seeds)}")
                     steps_done += res.steps
+                    tcol = st.info.get("temperature_column")
+                    if tcol:
+                        self._temperatures += [float(np.mean(b[tcol])) for b in res.thermo[1:] if tcol in (b.dtype.names or ())]
                     last = res.thermo[-1] if res.thermo else None
                     if last is not None and "c_reversal_residual" in (last.dtype.names or ()):
                         self._reversal.append(float(last["c_reversal_residual"][-1]))
                 except _StopRun as stop:  # steps of every stage (the step number restarts at the shear)
                     steps_done += int(getattr(stop, "steps_done", stop.args[0] if stop.args else 0))
-                frames.append(self._read_profiles(rundir))
+                frames.extend(self._read_segments(rundir))
+                done_replicas += 1
         except InstabilityError as exc:
             status, error = "unstable", exc
             steps_done += int(getattr(exc, "steps_done", 0))
@@ -342,15 +351,12 @@ class Viscometer:
             status, error = "interrupted", exc
             steps_done += int(getattr(exc, "steps_done", 0))
         try:
-            if not frames and (base / f"replica_{len(frames)}" / st.profile_file).exists():
-                frames.append(self._read_profiles(base / f"replica_{len(frames)}"))
             if status != "completed" and error is not None:
-                partial = [f for f in frames if len(f["t"])]
-                if not partial:
-                    part = base / f"replica_{len(frames)}"
-                    if (part / st.profile_file).exists():
-                        partial = [self._read_profiles(part)]
-                frames = partial
+                # the replica that was running when the run stopped holds the partial profiles
+                part = base / f"replica_{done_replicas}"
+                if (part / st.profile_file).exists():
+                    frames.extend(self._read_segments(part))
+                frames = [f for f in frames if len(f["t"])]
             result = self._estimate(frames, decks, steps_done, time.perf_counter() - t_start, status)
             if isinstance(error, InstabilityError):  # the diagnostic travels with the partial data
                 result.notes.append(f"stopped: {str(error).splitlines()[0]}; the profiles are partial")
@@ -358,6 +364,8 @@ class Viscometer:
                                                "particles": list(error.particles), "message": str(error)}
             elif status == "interrupted":
                 result.notes.append(f"interrupted after {steps_done} steps; the profiles are partial")
+            if self._temperatures:
+                result.extra["temperature"] = float(np.mean(self._temperatures))
             if self._reversal:
                 h = st.info.get("spacing", st.gap)
                 result.extra["reversal_residual_over_spacing"] = float(np.mean(self._reversal)) / h
@@ -412,12 +420,13 @@ class Viscometer:
 
         return check
 
-    def _read_profiles(self, rundir: Path) -> dict:
+    def _read_segments(self, rundir: Path) -> list[dict]:
+        """Profiles of one run, one dict per start-up segment (``Setup.segments``)."""
         st = self.setup
         raw = read_ave_chunk(rundir / st.profile_file)
         cols = raw["columns"]
         if not len(raw["steps"]):
-            return {"t": np.zeros(0), "y_star": np.zeros(0), "u": np.zeros((0, 0)), "rho": np.zeros((0, 0))}
+            return [{"t": np.zeros(0), "y_star": np.zeros(0), "u": np.zeros((0, 0)), "rho": np.zeros((0, 0))}]
         data = raw["data"]
         y = data[0, :, cols.index("Coord1")] * st.info.get("coord_scale", 1.0)
         ystar = np.abs(y - st.y_moving) / st.gap
@@ -428,9 +437,24 @@ class Viscometer:
             counts = data[:, order, cols.index("Ncount")] if "Ncount" in cols else np.ones_like(u)
             u = u - (np.sum(u * counts, axis=1) / np.sum(counts, axis=1))[:, None]
         rho = data[:, order, cols.index(st.density_column)] if st.density_column in cols else np.full_like(u, np.nan)
-        t = (raw["steps"] - st.step0) * st.plan.dt - st.time_offset
-        keep = t > 0
-        return {"t": t[keep], "y_star": ystar[order], "u": u[keep], "rho": rho[keep]}
+        segments = st.segments or [(st.step0, 1.0)]
+        steady = st.solution(np.full(len(order), 1e3), ystar[order]) * st.wall_speed
+        out = []
+        for k, (start, sign) in enumerate(segments):
+            end = segments[k + 1][0] if k + 1 < len(segments) else np.inf
+            sel = (raw["steps"] > start) & (raw["steps"] <= end)
+            t = (raw["steps"][sel] - start) * st.plan.dt - st.time_offset
+            uk = sign * u[sel]
+            if k > 0:
+                # a reversal starts from the steady profile -S: (u + S)/2 is the start-up from rest
+                uk = 0.5 * (uk + steady[None, :])
+            keep = t > 0
+            out.append({"t": t[keep], "y_star": ystar[order], "u": uk[keep], "rho": rho[sel][keep]})
+        return out
+
+    def _read_profiles(self, rundir: Path) -> dict:
+        """The first start-up segment of a run (what the adaptive check looks at)."""
+        return self._read_segments(rundir)[0]
 
     def _estimate(self, frames: list[dict], decks: list[str], steps: int, wall: float, status: str) -> ViscometerResult:
         st = self.setup

@@ -11,6 +11,12 @@ from multiscale.errors import FileFormatError, InputError, MissingFileError
 __all__ = ["add_subcommands", "read_params_file"]
 
 
+def argparse_suppress():
+    import argparse
+
+    return argparse.SUPPRESS
+
+
 def read_params_file(path: str) -> dict:
     """Parse a TOML or JSON parameter file as data (never evaluated)."""
     p = Path(path)
@@ -80,10 +86,37 @@ def _encoded_from_args(args):
     return generic(fluid, framework=args.framework, preset=args.preset, **opts)
 
 
+def _cmd_greenkubo(args) -> int:
+    from multiscale.cli import print_json
+    from multiscale.equilibrium import EquilibriumRun
+
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"--out {args.out} is an existing file, not a directory; give a directory path")
+    enc = _encoded_from_args(args)
+    run = EquilibriumRun(enc, duration=getattr(args, "duration_time", None), replicas=args.replicas, seed=args.seed,
+                         np=args.np, box=getattr(args, "box", None), dt=args.dt, max_wall_time=args.max_wall_time,
+                         progress=not args.json and not args.quiet)
+    res = run.run(out=args.out or None)
+    if args.json:
+        print_json(res.as_dict())
+    else:
+        print(f"{res.framework} Green-Kubo: {res.replicas} replicas x {res.n_particles} particles, {res.n_steps} steps, "
+              f"{res.wall_time:.1f} s")
+        print(f"  nu = {res.nu:.4g} ± {res.nu_stderr:.2g} (plateau from lag {res.t_plateau:.3g}), "
+              f"D = {res.D:.4g} ± {res.D_stderr:.2g}, Sc = {res.nu / res.D:.3g}, T = {res.temperature:.4f}")
+        if res.nu_si is not None:
+            print(f"  nu (SI) = {res.nu_si:.4g} m^2/s")
+        if res.output:
+            print(f"  wrote {res.output}")
+    return 0
+
+
 def _cmd_viscometer(args) -> int:
     from multiscale.cli import print_json
     from multiscale.viscometer import Viscometer
 
+    if getattr(args, "method", "couette") == "greenkubo":
+        return _cmd_greenkubo(args)
     for flag, target in (("--out", args.out), ("--export", args.export)):
         if target and Path(target).exists() and not Path(target).is_dir():
             raise InputError(f"{flag} {target} is an existing file, not a directory; give a directory path")
@@ -139,7 +172,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--seed", type=_positive_int("--seed"), default=1)
     p.add_argument("--replicas", type=_positive_int("--replicas"), help="independent replicas (seeds) to average (dpd default 4)")
     p.add_argument("--geometry", choices=("walls", "lees-edwards"), help="shear cell (dpd)")
-    p.add_argument("--tolerance", type=_positive("--tolerance"), default=0.02, help="relative stderr of nu_fit to stop at")
+    p.add_argument("--tolerance", type=_positive("--tolerance"), default=None,
+                   help="relative stderr of nu_fit to stop at / call converged (sph 0.02, dpd 0.05)")
     p.add_argument("--duration", type=_positive("--duration"), help="measured stage length in Fourier numbers")
     p.add_argument("--dt", type=_positive("--dt"), help="force the time step (the planner's is reported)")
     p.add_argument("--max-wall-time", dest="max_wall_time", type=_positive("--max-wall-time"),
@@ -147,5 +181,25 @@ def add_subcommands(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="write viscometer.h5 and viscometer.png here")
     p.add_argument("--export", metavar="DIR", help="write in.lammps (+ data) for plain lmp -in and stop")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--method", choices=("couette", "greenkubo"), default="couette",
+                   help="couette (start-up flow, default) or greenkubo (equilibrium stress autocorrelation)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=_cmd_viscometer)
+
+    g = sub.add_parser("greenkubo", help="Green-Kubo viscosity and self-diffusion from equilibrium replicas")
+    g.add_argument("framework")
+    _add_fluid_args(g, with_params=True)
+    g.add_argument("--preset", choices=("quick", "reference"), default="quick")
+    g.add_argument("--duration", dest="duration_time", type=_positive("--duration"), help="sampled time per replica")
+    g.add_argument("--replicas", type=int)
+    g.add_argument("--box", type=_positive("--box"), help="cubic box edge (framework length unit)")
+    g.add_argument("--dt", type=_positive("--dt"))
+    g.add_argument("--np", type=int, default=1)
+    g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--max-wall-time", dest="max_wall_time", type=_positive("--max-wall-time"))
+    g.add_argument("--gap", type=_positive("--gap"), help=argparse_suppress())
+    g.add_argument("--wall-speed", dest="wall_speed", type=_positive("--wall-speed"), help=argparse_suppress())
+    g.add_argument("--out", metavar="DIR")
+    g.add_argument("--quiet", action="store_true")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(handler=_cmd_greenkubo)

@@ -225,3 +225,13 @@ def test_sweep_on_an_external_scheduler(tmp_path):
         assert s2.done == 1 and len(cluster.scheduler.workers) == 1
     with pytest.raises(Exception):
         sweep.execute(pts, tmp_path / "x", scheduler="tcp://127.0.0.1:9", log=None)
+
+
+def test_dry_run_lists_points_and_refusals_without_running(tmp_path):
+    proc = _cli("sweep", "sph", "--vary", "resolution=4,20", "--out", str(tmp_path / "d"), "--dry-run", "--json")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)
+    assert [r["hash"] for r in rows] == [p.key for p in sweep.grid("sph", [("resolution", [4, 20])])]
+    assert rows[0]["plan"] == "refused" and "particles across the gap" in rows[0]["reason"]
+    assert rows[1]["plan"].endswith(")") and rows[1]["on_disk"] is None
+    assert not (tmp_path / "d").exists()

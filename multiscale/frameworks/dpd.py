@@ -48,18 +48,19 @@ class DPD(FrameworkBase):
         "kT": Spec("energy unit", default=1.0),
         "rc": Spec("length unit", default=1.0),
         "mass": Spec("mass unit", default=1.0),
-        "dt": Spec("tau", default=0.02, high=0.1),
+        "dt": Spec("tau", default=None, high=0.1),
         "seed": Spec("-", default=None, kind=int),
     }
     OPTIONS = {
         "coarse_graining": Spec("water molecules per bead", default=3.0, high=50.0),
         "density": Spec("rc^-3", default=3.0, high=20.0),
         "gamma": Spec("m/tau", default=4.5, high=500.0),
-        "dt": Spec("tau", default=0.02, high=0.1),
+        "dt": Spec("tau", default=None, high=0.1),
         "resolution": Spec("beads across the box height (rc)", default=None, kind=int, low=3),
         "dimension": Spec("-", default=3, kind=int, low=2, high=3),
         "gap": Spec("rc", default=None),
         "wall_speed": Spec("rc/tau", default=None),
+        "preset": Spec("-", default="quick", kind=str),
     }
 
     # ------------------------------------------------------------ encoding
@@ -70,7 +71,9 @@ class DPD(FrameworkBase):
                                  "Groot-Rabone mapping are 3D)")
         n_m, rho, gamma = o["coarse_graining"], o["density"], o["gamma"]
         gr = theory.groot_rabone(n_m, rho)
-        params = {"a": gr["a"], "gamma": gamma, "density": rho, "kT": 1.0, "rc": 1.0, "mass": 1.0, "dt": o["dt"]}
+        params = {"a": gr["a"], "gamma": gamma, "density": rho, "kT": 1.0, "rc": 1.0, "mass": 1.0}
+        if o["dt"] is not None:
+            params["dt"] = o["dt"]
         return self._finish(params, fluid, n_m=n_m, rc_m=gr["rc_m"], mass_kg=gr["mass_kg"])
 
     def viscometer_setup(self, enc: EncodedFluid, **kw):
@@ -79,6 +82,12 @@ class DPD(FrameworkBase):
 
         kw["preset_name"] = kw.pop("preset", "quick")
         return build_setup(enc, **kw)
+
+    def equilibrium_setup(self, enc: EncodedFluid, **kw):
+        """Equilibrium box for Green-Kubo (:func:`multiscale.frameworks.dpd_viscometer.build_equilibrium`)."""
+        from multiscale.frameworks.dpd_viscometer import build_equilibrium
+
+        return build_equilibrium(enc, **kw)
 
     def from_params(self, params: dict, fluid: Fluid | None = None, **options) -> EncodedFluid:
         p = self.params(params)
@@ -122,7 +131,7 @@ class DPD(FrameworkBase):
                     "diffusion too fast; to raise Sc increase gamma or rc, use a softer weight (pair dpd/ext), "
                     "or smoothed DPD (pair sdpd/taitwater/isothermal)")
         return EncodedFluid(framework=self.name, params=params, units=units, fluid=fluid, nu_predicted=nu_sim,
-                            relation=relation, numerics={"dimension": 3, "dt": p["dt"]}, mapping=mapping,
+                            relation=relation, numerics={"dimension": 3, "dt": p.get("dt")}, mapping=mapping,
                             warnings=tuple(warnings))
 
 

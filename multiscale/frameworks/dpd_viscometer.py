@@ -63,7 +63,7 @@ def criteria(a: float, gamma: float, rho: float, kT: float = 1.0, m: float = 1.0
 
 
 def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, duration=None, dt=None,
-                np=1, max_wall_time=None, replicas=None, geometry=None, frames=None):
+                np=1, max_wall_time=None, replicas=None, geometry=None, frames=None, reversals=None):
     """The viscometer :class:`~multiscale.viscometer.Setup` of a DPD-encoded fluid (reduced units)."""
     from multiscale.viscometer import Setup
 
@@ -83,9 +83,9 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     if n_rep < 1:
         raise ParameterError("--replicas must be >= 1")
     c_sound = math.sqrt(max(kT / m + 2 * 0.101 * a * rho * rc ** 4 / m, 1e-12))
-    if U / c_sound > 0.3:
-        raise ParameterError(f"velocity jump {U:g} is Mach {U / c_sound:.2f} of the DPD sound speed {c_sound:.2f}: "
-                             f"lower --wall-speed below {0.3 * c_sound:.2g}")
+    if 0.5 * U / c_sound > 0.3:  # the fluid moves at +-U/2
+        raise ParameterError(f"velocity jump {U:g} moves the fluid at Mach {0.5 * U / c_sound:.2f} of the DPD sound "
+                             f"speed {c_sound:.2f}: lower --wall-speed below {0.6 * c_sound:.2g}")
     nu = float(enc.nu_predicted)
     n = int(round(rho * Lx * Ly * Lz))
     n_bins = int(pr["bins"])
@@ -95,17 +95,20 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     n_frames_target = int(frames or pr["frames"])
     t_eq = float(pr["equilibration_tau"]) * rc * math.sqrt(m / kT)
 
+    n_half = int(reversals or pr["half_periods"])
+
     def steps_for(step):
         n_run = int(math.ceil(fo_plan * Ly * Ly / nu / step))
-        return n_rep * (int(math.ceil(t_eq / step)) + n_run)
+        return n_rep * (int(math.ceil(t_eq / step)) + n_half * n_run)
 
     pl = plan(crit, dt=dt if dt is not None else p.get("dt"), steps_for=steps_for, particles=n, framework="dpd",
               np=np, max_wall_time=max_wall_time)
+    pl.time_unit = "tau"
     step = pl.dt
     n_eq = int(math.ceil(t_eq / step))
     nfreq = max(nwin, int(math.ceil(fo_plan * Ly * Ly / nu / step / n_frames_target)))
     nwin = min(nwin, nfreq)
-    n_run = nfreq * n_frames_target
+    n_run = nfreq * n_frames_target     # one half period: a whole start-up transient
 
     def scene_for(seed_value: int) -> Scene:
         sc = Scene(title=f"DPD Lees-Edwards start-up viscometer: a = {a:g}, gamma = {gamma:g}, rho = {rho:g}, "
@@ -132,24 +135,91 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         sc.outputs.append(Part("thermo output", ["thermo_style custom step temp c_t_profile press pxy",
                                                  f"thermo {max(1, n_eq // 5)}"]))
         sc.stages.append(Stage("equilibrate", n_eq, origin=f"at rest for {pr['equilibration_tau']:g} tau"))
-        sc.stages.append(Stage("shear", n_run, before=[
-            "reset_timestep 0",
-            "velocity all zero linear  # exactly zero momentum at t = 0",
-            f"fix profiles all ave/chunk 1 {nwin} {nfreq} layers vx density/number file profile.dat",
-            f"fix shear all deform 1 xy vel {U:.10g} remap v flip yes",
-            f"thermo {max(1, n_run // 10)}"],
-            after=["unfix shear", "unfix profiles"],
-            origin=f"images slide at U = {U:g} from rest: Lees-Edwards start-up, {n_frames_target} profiles",
-            styles=[("fix", "ave/chunk"), ("fix", "deform")]))
+        for k in range(n_half):
+            sign = 1 if k % 2 == 0 else -1
+            before = ([] if k else [
+                "reset_timestep 0",
+                "velocity all zero linear  # exactly zero momentum at t = 0",
+                f"fix profiles all ave/chunk 1 {nwin} {nfreq} layers vx density/number file profile.dat",
+                f"thermo {max(1, n_run // 5)}"])
+            before.append(f"fix shear all deform 1 xy vel {sign * U:.10g} remap v flip yes")
+            sc.stages.append(Stage(
+                f"shear {k + 1}/{n_half}", n_run, before=before,
+                after=["unfix shear"] + (["unfix profiles"] if k == n_half - 1 else []),
+                origin=(f"images slide at {sign * U:+g}: " + ("start-up from rest" if k == 0 else
+                        "reversal from the steady profile, a new start-up (square wave)")),
+                styles=[("fix", "ave/chunk"), ("fix", "deform")]))
         return sc
 
     limits = Limits(fluid_types=(1,), y_range=None, v_max=20.0 * math.sqrt(kT / m) + 5 * U)
     seeds = [int(seed) + 1000 * k for k in range(n_rep)]
-    info = {"name": "dpd", "mach": U / c_sound, "preset": preset_name, "box": [Lx, Ly, Lz], "beads": n,
+    info = {"name": "dpd", "mach": 0.5 * U / c_sound, "tolerance": 0.05, "preset": preset_name, "box": [Lx, Ly, Lz], "beads": n,
             "bins": n_bins, "window_steps": nwin, "frame_every": nfreq, "planned_fourier": fo_plan,
             "n_equilibrate": n_eq, "sound_speed": c_sound, "remove_mean_flow": True, "temperature_target": kT,
-            "coord_scale": Ly}  # chunk/atom bins in reduced (fractional) coordinates
+            "coord_scale": Ly, "half_periods": n_half,
+            "temperature_column": "c_t_profile"}  # chunk/atom bins in reduced (fractional) coordinates
     return Setup(scene_for=scene_for, plan=pl, gap=Ly, wall_speed=U, y_moving=0.0,
                  solution=couette.velocity_lees_edwards, profile_file="profile.dat", u_column="vx",
                  density_column="density/number", time_offset=0.5 * (nwin - 1) * step, step0=0, limits=limits,
-                 n_particles=n, seeds=seeds, nu_expected=nu, time_unit="tau", length_unit="rc", info=info)
+                 n_particles=n, seeds=seeds, nu_expected=nu, time_unit="tau", length_unit="rc", info=info,
+                 segments=[(k * n_run, 1.0 if k % 2 == 0 else -1.0) for k in range(n_half)])
+
+
+def build_equilibrium(enc, *, duration=None, replicas=None, seed=1, np=1, box=None, dt=None, max_wall_time=None):
+    """Equilibrium periodic box for Green-Kubo: P_xy, P_xz, P_yz every step, and the MSD.
+
+    ``pair dpd`` tallies the whole pair force (conservative + dissipative +
+    random) into the virial, so ``compute pressure`` holds the stress the
+    Green-Kubo relation needs; sampling every step keeps the random-force
+    stress (white noise, a delta at lag 0) in the integral with its
+    trapezoid weight dt/2.
+    """
+    from multiscale.equilibrium import EquilibriumSetup
+
+    pr = preset("quick")
+    p = enc.params
+    a, gamma, rho = float(p["a"]), float(p["gamma"]), float(p["density"])
+    kT, rc, m = float(p.get("kT", 1.0)), float(p.get("rc", 1.0)), float(p.get("mass", 1.0))
+    L = float(box or pr.get("gk_box", 6.0))
+    n_rep = int(replicas or pr.get("gk_replicas", 6))
+    T_run = float(duration or pr.get("gk_duration", 1000.0))
+    if L < 4 * rc:
+        raise ParameterError(f"box {L:g} rc is too small for Green-Kubo: use 5 or more")
+    n = int(round(rho * L ** 3))
+    crit = criteria(a, gamma, rho, kT, m, rc)
+    t_eq = float(pr["equilibration_tau"])
+    pl = plan(crit, dt=dt if dt is not None else p.get("dt"),
+              steps_for=lambda s: n_rep * int(math.ceil((t_eq + T_run) / s)), particles=n, framework="dpd",
+              np=np, max_wall_time=max_wall_time)
+    pl.time_unit = "tau"
+    step = pl.dt
+    n_eq, n_run = int(math.ceil(t_eq / step)), int(math.ceil(T_run / step))
+
+    def scene_for(seed_value: int) -> Scene:
+        sc = Scene(title=f"DPD equilibrium box for Green-Kubo: a = {a:g}, gamma = {gamma:g}, rho = {rho:g}, "
+                         f"L = {L:g} rc, seed {seed_value}", units="lj", dimension=3, boundary="p p p",
+                   atom_style="atomic")
+        sc.setup.append(Part("box and fluid (dpd encoding)", [
+            "comm_modify vel yes", f"region box block 0 {L:g} 0 {L:g} 0 {L:g}", "create_box 1 box",
+            f"create_atoms 1 random {n} {seed_value} NULL", f"mass 1 {m:g}",
+            f"velocity all create {kT:g} {seed_value + 7919} dist gaussian mom yes"]))
+        sc.pair.append(PairTerm("dpd", f"{kT:g} {rc:g} {seed_value}", [("1", "1", f"{a:.10g} {gamma:.10g}")],
+                                origin="Groot-Warren DPD (dpd encoding)"))
+        sc.settings.append(Part("neighbours and time step (planner)", [
+            "neighbor 0.4 bin", "neigh_modify every 1 delay 0 check yes", f"timestep {step:.6g}  # {pl.limiting}"]))
+        sc.fixes.append(Part("integration", ["fix integrate all nve"]))
+        sc.outputs.append(Part("thermo output", ["thermo_style custom step temp press", f"thermo {max(1, n_eq // 2)}"]))
+        sc.stages.append(Stage("equilibrate", n_eq, origin=f"{t_eq:g} tau"))
+        sc.stages.append(Stage("sample", n_run, before=[
+            "reset_timestep 0",
+            "compute stress all pressure thermo_temp  # kinetic + full pair virial (C + D + R forces)",
+            "fix pressure all ave/time 1 1 1 c_stress[4] c_stress[5] c_stress[6] c_thermo_temp file pressure.dat",
+            "compute msd all msd com yes",
+            "fix msd all ave/time 10 1 10 c_msd[4] file msd.dat"],
+            origin=f"{T_run:g} tau sampled every step", styles=[("fix", "ave/time"), ("compute", "msd")]))
+        return sc
+
+    return EquilibriumSetup(scene_for=scene_for, plan=pl, volume=L ** 3, kT=kT, mass_density=rho * m,
+                            sample_dt=step, seeds=[int(seed) + 1000 * k for k in range(n_rep)], n_particles=n,
+                            max_lag=float(pr.get("gk_max_lag", 12.0)),
+                            info={"box": L, "duration": T_run, "replicas": n_rep})
