@@ -329,7 +329,8 @@ class Viscometer:
                 decks.append(deck)
                 rundir = base / f"replica_{k}"
                 watchdog = Watchdog(st.limits)
-                check = self._adaptive_check(rundir, watchdog) if (self.adaptive and len(st.seeds) == 1) else watchdog
+                single = len(st.seeds) == 1 and len(st.segments or [0]) == 1  # one start-up: may stop early
+                check = self._adaptive_check(rundir, watchdog) if (self.adaptive and single) else watchdog
                 try:
                     res = engine.run_deck(deck, rundir, self.np, progress=self.progress, on_chunk=check, chunk=CHECK_EVERY,
                                           files=scene.files, desc=f"{st.info.get('name', 'viscometer')} {k + 1}/{len(st.seeds)}")
