@@ -1,6 +1,6 @@
 """Benchmark: the same 6-point viscometer sweep on 2 Dask workers vs 1.
 
-The six points are the quick SPH cell at q1 = 10, 12, 14, 16, 18, 20: all
+The six points are the SPH cell (24 particles across 1 mm) at q1 = 10, 12, ..., 20: all
 limited by the viscous time step, so each takes the same number of steps
 (steps = Fo d²/ν / (0.0625 h²/ν) does not depend on ν) and the ideal
 speed-up on 2 workers is 2.  Both runs start from an empty output
@@ -49,7 +49,8 @@ def run(workers: int, resolution: int) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="6-point sweep on 2 Dask workers vs 1")
-    ap.add_argument("--resolution", type=int, default=20, help="particles across the gap (default 20, quick cell)")
+    ap.add_argument("--resolution", type=int, default=24,
+                    help="particles across the gap (default 24: ~8 s per point, so the cluster start-up is small)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     load0 = os.getloadavg()

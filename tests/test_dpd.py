@@ -98,5 +98,6 @@ def test_halving_dt_changes_little_and_temperature_is_kT():
 @pytest.mark.slow
 def test_water_round_trip_to_si():
     enc = ms.generic("water", framework="dpd")
-    res = Viscometer(enc).run()
+    assert "viscometer-measured" in enc.relation  # tau comes from a measured nu (data/dpd_viscosity.json)
+    res = Viscometer(enc, seed=7, replicas=3).run()  # other seeds than the calibration's
     assert abs(res.nu_si - 8.93e-7) / 8.93e-7 < 0.10, res.nu_si
