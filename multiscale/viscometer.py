@@ -276,6 +276,7 @@ class Viscometer:
         self.workdir = Path(workdir) if workdir else None
         self._reversal: list[float] = []
         self._temperatures: list[float] = []
+        self._stress: list[tuple] = []
         if options.get("reversal"):
             self.adaptive = False  # the reverse stage must follow a full forward stage
         for key, value in (("gap", gap), ("wall_speed", wall_speed), ("duration", duration), ("dt", dt),
@@ -344,6 +345,7 @@ class Viscometer:
                 except _StopRun as stop:  # steps of every stage (the step number restarts at the shear)
                     steps_done += int(getattr(stop, "steps_done", stop.args[0] if stop.args else 0))
                 frames.extend(self._read_segments(rundir))
+                self._stress.extend(self._read_stress(rundir))
                 done_replicas += 1
         except InstabilityError as exc:
             status, error = "unstable", exc
@@ -367,6 +369,8 @@ class Viscometer:
                 result.notes.append(f"interrupted after {steps_done} steps; the profiles are partial")
             if self._temperatures:
                 result.extra["temperature"] = float(np.mean(self._temperatures))
+            if self._stress and math.isfinite(result.nu_fit):
+                result.extra.update(self._nu_from_stress(result.nu_fit))
             if self._reversal:
                 h = st.info.get("spacing", st.gap)
                 result.extra["reversal_residual_over_spacing"] = float(np.mean(self._reversal)) / h
@@ -452,6 +456,38 @@ class Viscometer:
             keep = t > 0
             out.append({"t": t[keep], "y_star": ystar[order], "u": uk[keep], "rho": rho[sel][keep]})
         return out
+
+    def _read_stress(self, rundir: Path) -> list[tuple]:
+        """(t since the segment's start, shear stress) per segment, from the stress file if the cell writes one."""
+        spec = self.setup.info.get("stress")
+        path = rundir / spec["file"] if spec else None
+        if not spec or not path.exists():
+            return []
+        rows = np.loadtxt(path, comments="#", ndmin=2)
+        if not len(rows):
+            return []
+        steps = rows[:, 0]
+        value = (rows[:, 1:1 + len(spec["weights"])] @ np.asarray(spec["weights"])) * spec["scale"]
+        out = []
+        segments = self.setup.segments or [(self.setup.step0, 1.0)]
+        for k, (start, sign) in enumerate(segments):
+            end = segments[k + 1][0] if k + 1 < len(segments) else np.inf
+            sel = (steps > start) & (steps <= end)
+            out.append(((steps[sel] - start) * self.setup.plan.dt, sign * value[sel]))
+        return out
+
+    def _nu_from_stress(self, nu_fit: float) -> dict:
+        """Second route: steady shear stress / (shear rate x mass density), from each segment's steady part."""
+        st = self.setup
+        spec = st.info["stress"]
+        t_steady = 0.8 * _steady_fo(st.solution) * st.gap ** 2 / nu_fit
+        per_segment = [float(np.mean(v[t >= t_steady])) for t, v in self._stress if np.sum(t >= t_steady) >= 3]
+        if not per_segment:
+            return {"nu_stress": None, "nu_stress_note": "no steady part long enough for the stress route"}
+        eta = np.array(per_segment) / spec["shear_rate"]
+        nu = eta / spec["mass_density"]
+        err = float(np.std(nu, ddof=1) / math.sqrt(len(nu))) if len(nu) > 1 else None
+        return {"nu_stress": float(np.mean(nu)), "nu_stress_stderr": err, "stress_route": spec["what"]}
 
     def _read_profiles(self, rundir: Path) -> dict:
         """The first start-up segment of a run (what the adaptive check looks at)."""

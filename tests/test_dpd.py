@@ -55,6 +55,8 @@ def test_lees_edwards_cell_contract_and_export(tmp_path):
     assert 0.15 < res.nu_fit < 0.5
     assert res.profile_rms < 0.1
     assert abs(res.extra["temperature"] - 1.0) < 0.03
+    # second route: the steady shear stress -P_xy / shear rate
+    assert abs(res.extra["nu_stress"] - res.nu_fit) / res.nu_fit < 0.25
     deck = visc.export(tmp_path / "export")
     text = deck.read_text()
     assert "fix shear all deform 1 xy vel 1.6 remap v" in text and "comm_modify vel yes" in text
@@ -81,10 +83,10 @@ def test_viscometer_and_green_kubo_agree():
 
 @pytest.mark.slow
 def test_viscosity_rises_with_gamma():
+    # kinetic theory predicts a minimum near gamma ~ 7 (its kinetic part ~ 1/gamma is overestimated);
+    # the measured viscosity rises monotonically, dominated by the dissipative part ~ gamma
     nus = [Viscometer(gw(gamma=g)).run().nu_fit for g in (4.5, 9.0, 18.0)]
-    assert nus[0] < nus[1] < nus[2]
-    theory_ratio = theory.kinetic_nu(18, 3) / theory.kinetic_nu(4.5, 3)
-    assert 0.5 * theory_ratio < nus[2] / nus[0] < 1.5 * theory_ratio
+    assert nus[0] < nus[1] < nus[2], nus
 
 
 @pytest.mark.slow

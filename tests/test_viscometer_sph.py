@@ -41,7 +41,9 @@ def test_quick_preset_meets_acceptance(quick_oil):
     assert res["profile_rms"] < 0.05
     assert abs(res["slip_top"]) < 0.05 and abs(res["slip_bottom"]) < 0.05
     assert res["mach"] == pytest.approx(1e-3 / res["params"]["c0"], rel=1e-9) and res["mach"] <= 0.1
-    assert res["reynolds"] == pytest.approx(1e-3 * 1e-3 / res["nu_fit"], rel=1e-9)
+    assert res["reynolds"] == pytest.approx(res["params"]["c0"] * res["mach"] * 1e-3 / res["nu_fit"], rel=1e-9)
+    # a second, independent route: steady wall shear stress / shear rate
+    assert abs(res["nu_stress"] - res["nu_fit"]) / res["nu_fit"] < 0.05
 
 
 def test_quick_outputs_open_and_hold_profiles(quick_oil):

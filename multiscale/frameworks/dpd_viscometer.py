@@ -141,11 +141,13 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                 "reset_timestep 0",
                 "velocity all zero linear  # exactly zero momentum at t = 0",
                 f"fix profiles all ave/chunk 1 {nwin} {nfreq} layers vx density/number file profile.dat",
+                "compute stress all pressure t_profile  # kinetic part without the streaming profile",
+                f"fix stress all ave/time 1 {nfreq} {nfreq} c_stress[4] file stress.dat  # P_xy: the stress route",
                 f"thermo {max(1, n_run // 5)}"])
             before.append(f"fix shear all deform 1 xy vel {sign * U:.10g} remap v flip yes")
             sc.stages.append(Stage(
                 f"shear {k + 1}/{n_half}", n_run, before=before,
-                after=["unfix shear"] + (["unfix profiles"] if k == n_half - 1 else []),
+                after=["unfix shear"] + (["unfix profiles", "unfix stress"] if k == n_half - 1 else []),
                 origin=(f"images slide at {sign * U:+g}: " + ("start-up from rest" if k == 0 else
                         "reversal from the steady profile, a new start-up (square wave)")),
                 styles=[("fix", "ave/chunk"), ("fix", "deform")]))
@@ -157,7 +159,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             "bins": n_bins, "window_steps": nwin, "frame_every": nfreq, "planned_fourier": fo_plan,
             "n_equilibrate": n_eq, "sound_speed": c_sound, "remove_mean_flow": True, "temperature_target": kT,
             "coord_scale": Ly, "half_periods": n_half,
-            "temperature_column": "c_t_profile"}  # chunk/atom bins in reduced (fractional) coordinates
+            "temperature_column": "c_t_profile",
+            # steady shear stress -P_xy (sign of the half period), eta = -<P_xy>/(U/Ly)
+            "stress": {"file": "stress.dat", "weights": [-1.0], "scale": 1.0, "mass_density": rho * m,
+                       "shear_rate": U / Ly, "what": "-P_xy"}}  # chunk/atom bins in reduced (fractional) coordinates
     return Setup(scene_for=scene_for, plan=pl, gap=Ly, wall_speed=U, y_moving=0.0,
                  solution=couette.velocity_lees_edwards, profile_file="profile.dat", u_column="vx",
                  density_column="density/number", time_offset=0.5 * (nwin - 1) * step, step0=0, limits=limits,

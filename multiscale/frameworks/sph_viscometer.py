@@ -255,9 +255,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         sc.fixes.append(Part("integration: fluid updated-Lagrangian, walls rigid (viscometer cell)", [
             "fix integrate_fluid fluid smd/integrate_ulsph",
             "fix integrate_top top nve",
-            "fix rigid_walls walls setforce 0 0 0",
+            "fix rigid_bottom bottom setforce 0 0 0  # its vector is the force the fluid exerts on the wall",
+            "fix rigid_top top setforce 0 0 0",
             "velocity walls set 0 0 0 units box"],
-            styles=[("fix", "smd/integrate_ulsph"), ("fix", "nve"), ("fix", "setforce")]))
+            styles=[("fix", "smd/integrate_ulsph"), ("fix", "nve"), ("fix", "setforce"), ("fix", "ave/time")]))
         sc.outputs.append(Part("thermo output (watchdog reads positions directly)", [
             "variable u_fluid equal vcm(fluid,x)",
             "thermo_style custom step time ke c_rho_mean v_u_fluid",
@@ -271,8 +272,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         sc.stages.append(Stage("shear", n_run, before=shear_before + [
             f"velocity top set {U0:.6g} 0 0 units box",
             f"fix profiles fluid ave/chunk 1 1 {nfreq} layers vx density/mass c_rho file profile.dat",
+            f"fix wall_force all ave/time 1 {nfreq} {nfreq} f_rigid_bottom[1] f_rigid_top[1] file wall_force.dat"
+            "  # wall shear stress: second route to the viscosity",
             f"thermo {max(1, n_run // 10)}"],
-            after=["unfix profiles"],
+            after=["unfix profiles", "unfix wall_force"],
             origin=f"top wall at U0 from rest: start-up Couette, {n_frames} profiles",
             styles=[("fix", "ave/chunk")]))
         if reversal:
@@ -294,7 +297,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                     rho_compute="rho", ke_max=0.5 * m_all * ((3 * U0) ** 2 + (0.03 * c0) ** 2))
     info = {"name": "sph", "mach": U0 / c0, "preset": preset_name, "nx": nx, "ny": ny + 1, "spacing": h,
             "kernel_radius": kr, "contact_stiffness": E, "precompression": s, "n_equilibrate": n_eq,
-            "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal)}
+            "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal),
+            # steady wall shear stress tau = (F_bottom - F_top)/2 / Lx (2D: per unit depth), eta = tau/(U0/d)
+            "stress": {"file": "wall_force.dat", "weights": [0.5, -0.5], "scale": 1.0 / Lx,
+                       "mass_density": rho0 * (1 + s), "shear_rate": U0 / d, "what": "wall shear stress"}}
     return Setup(scene_for=scene_for, plan=pl, gap=d, wall_speed=U0, y_moving=d, solution=couette.velocity,
                  profile_file="profile.dat", u_column="vx", density_column="c_rho", time_offset=0.0, step0=0,
                  limits=limits, n_particles=n_fluid + n_wall, seeds=[int(seed)], nu_expected=nu,
