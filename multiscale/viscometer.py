@@ -369,6 +369,11 @@ class Viscometer:
                 result.notes.append(f"interrupted after {steps_done} steps; the profiles are partial")
             if self._temperatures:
                 result.extra["temperature"] = float(np.mean(self._temperatures))
+                target = st.info.get("temperature_target")
+                if target and abs(result.extra["temperature"] / target - 1) > 0.01:
+                    result.notes.append(f"measured temperature {result.extra['temperature']:.4f} is "
+                                        f"{100 * (result.extra['temperature'] / target - 1):+.1f} % off kT = {target:g}: "
+                                        "the time step is too large for the thermostat (halve --dt)")
             if self._stress and math.isfinite(result.nu_fit):
                 result.extra.update(self._nu_from_stress(result.nu_fit))
             if self._reversal:
@@ -434,7 +439,11 @@ class Viscometer:
             return [{"t": np.zeros(0), "y_star": np.zeros(0), "u": np.zeros((0, 0)), "rho": np.zeros((0, 0))}]
         data = raw["data"]
         y = data[0, :, cols.index("Coord1")] * st.info.get("coord_scale", 1.0)
-        ystar = np.abs(y - st.y_moving) / st.gap
+        # bin coordinates are printed with 6 digits: clip the rounding at the walls
+        ystar = np.clip(np.abs(y - st.y_moving) / st.gap, 0.0, 1.0)
+        if "Ncount" in cols:  # a bin no particle ever visited is not part of the profile
+            seen = data[:, :, cols.index("Ncount")].max(axis=0) > 0
+            data, ystar = data[:, seen], ystar[seen]
         order = np.argsort(ystar)
         u = data[:, order, cols.index(st.u_column)]
         if st.info.get("remove_mean_flow"):

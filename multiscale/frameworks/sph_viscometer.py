@@ -250,7 +250,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         sc.computes.append(Part("measurement: density and y-binned chunks, one per fluid row (viscometer)", [
             "compute rho fluid smd/rho",
             "compute rho_mean fluid reduce ave c_rho",
-            f"compute layers fluid chunk/atom bin/1d y {_f(-0.5 * h)} {_f(h)} bound y {_f(-0.5 * h)} {_f(d + 0.5 * h)} units box"],
+            f"compute layers fluid chunk/atom bin/1d y {_f(-0.5 * h)} {_f(h)} bound y {_f(-0.5 * h)} {_f(d + 0.49 * h)} units box"
+            "  # upper bound inside the last bin: no empty extra bin from rounding"],
             styles=[("compute", "smd/rho"), ("compute", "reduce"), ("compute", "chunk/atom")]))
         sc.fixes.append(Part("integration: fluid updated-Lagrangian, walls rigid (viscometer cell)", [
             "fix integrate_fluid fluid smd/integrate_ulsph",
