@@ -139,6 +139,9 @@ class SPH(FrameworkBase):
         return self._finish(p, fluid, o, viscosity_model(o["dimension"]))
 
     def _finish(self, p: dict, fluid, o: dict, model: dict) -> EncodedFluid:
+        if o["dimension"] != 2:
+            raise ParameterError(f"the sph framework's viscometer cell is 2D (the report's pseudo-2D cell); "
+                                 f"--dimension {o['dimension']} is not available: use --dimension 2")
         h, c0, q1 = p["spacing"], p["c0"], p["q1"]
         if p.get("kernel_radius") is None:
             p["kernel_radius"] = self.KERNEL_FACTOR * h
