@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 from multiscale.fluid import Fluid
@@ -57,7 +57,18 @@ class EncodedFluid:
         return self.fluid.kinematic_viscosity
 
     def with_params(self, **changes: Any) -> "EncodedFluid":
-        return replace(self, params={**self.params, **changes})
+        """The same fluid with some encoded parameters changed, re-predicted by its framework.
+
+        The prediction (and so the time-step plan of a viscometer run) follows
+        the new parameters: changing ``q1`` five-fold changes the predicted ν
+        five-fold, not just the deck.
+        """
+        from multiscale import registry
+
+        fw = registry.get(self.framework)
+        params = {k: v for k, v in {**self.params, **changes}.items() if k in fw.PARAMS and v is not None}
+        keep = {k: self.numerics[k] for k in ("gap", "wall_speed") if k in self.numerics}
+        return fw.from_params(params, fluid=self.fluid, **keep)
 
     def as_dict(self) -> dict:
         return {

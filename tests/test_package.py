@@ -138,3 +138,11 @@ def test_cli_bad_input_one_line_exit_2(argv, capsys):
 def test_errors_have_builtin_mixins():
     assert issubclass(ParameterError, ValueError) and issubclass(ParameterError, Error)
     assert issubclass(UnknownNameError, KeyError)
+
+
+def test_with_params_re_predicts_viscosity():
+    base = ms.generic(params={"density": 1000, "c0": 0.2, "q1": 10, "spacing": 5e-5}, framework="sph")
+    five = base.with_params(q1=50)
+    assert five.params["q1"] == 50 and five.params["c0"] == 0.2
+    # nu = C q1 c0 h: five times q1, five times the prediction (the planner's viscous limit follows)
+    assert five.nu_predicted == pytest.approx(5 * base.nu_predicted, rel=1e-12)

@@ -290,12 +290,13 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
         return sc
 
     # Watchdog thresholds (issue 7): a stable cell keeps |v| <= U0 and rho within 0.3 % of the packed
-    # rho0 (1 + s); the acoustic allowance 0.1 c0 is the particle speed of a 10 % density wave.  An
-    # unstable step (1.5x the planner's) crosses these ~100 steps before LAMMPS loses atoms.
+    # rho0 (1 + s).  The speed allowance 0.5 c0 covers the start-up acoustic ringing of a weakly damped
+    # fluid (q1 = 2 reached 0.19 c0 in its first 50 steps, measured); the kinetic-energy cap and the
+    # density band still stop an unstable step (1.5-2x the planner's) before LAMMPS loses atoms.
     m_all = rho0 * h * h * (n_fluid + n_wall)
-    limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=5 * U0 + 0.1 * c0,
+    limits = Limits(fluid_types=(1,), y_range=(-0.5 * h, d + 0.5 * h), v_max=5 * U0 + 0.5 * c0,
                     rho_range=((1 - DENSITY_TOLERANCE) * rho0, (1 + s) * (1 + DENSITY_TOLERANCE) * rho0),
-                    rho_compute="rho", ke_max=0.5 * m_all * ((3 * U0) ** 2 + (0.03 * c0) ** 2))
+                    rho_compute="rho", ke_max=0.5 * m_all * ((3 * U0) ** 2 + (0.2 * c0) ** 2))
     info = {"name": "sph", "mach": U0 / c0, "preset": preset_name, "nx": nx, "ny": ny + 1, "spacing": h,
             "kernel_radius": kr, "contact_stiffness": E, "precompression": s, "n_equilibrate": n_eq,
             "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal),
