@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["viscometer_figure", "pyplot"]
+__all__ = ["viscometer_figure", "pyplot", "save_figure"]
 
 
 def pyplot():
@@ -18,6 +18,20 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def save_figure(fig_or_ax, path):
+    """Save a figure (or the figure of an Axes) atomically to *path* as PNG, close it, return the Path."""
+    from pathlib import Path
+
+    from multiscale.results import atomic_path
+
+    fig = getattr(fig_or_ax, "figure", fig_or_ax)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    pyplot().close(fig)
+    return Path(path)
 
 
 def viscometer_figure(res, ax=None):
@@ -41,7 +55,6 @@ def viscometer_figure(res, ax=None):
     t, ys, us = res.t, res.y_star, res.u_star
     a = axes[0]
     if len(t):
-        exact = res.analytic()
         fo = np.clip(t - res.lag_time, 0, None) * res.nu_fit / res.gap ** 2 if np.isfinite(res.nu_fit) else t / t[-1]
         targets = [0.01, 0.03, 0.0947, 0.2, 0.4, fo[-1]]
         colors = plt.cm.viridis(np.linspace(0, 0.9, len(targets)))

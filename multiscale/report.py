@@ -250,8 +250,7 @@ def _int(x) -> int:
 
 
 def _plot_viscometer(rows, ref, nu, path) -> Path:
-    from multiscale.plotting import pyplot
-    from multiscale.results import atomic_path
+    from multiscale.plotting import pyplot, save_figure
 
     plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.3))
@@ -281,11 +280,7 @@ def _plot_viscometer(rows, ref, nu, path) -> Path:
     b.set_title("convergence with resolution")
     b.grid(True, which="both", alpha=0.3)
     b.legend(fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 # ---------------------------------------------------------------- KBI report
@@ -361,7 +356,7 @@ def kbi_report(out: str | Path, *, topology: str | None = None, trajectory: str 
     cols = (("frames", "frames", "d"), ("pair", "pair", "s"), ("time", "time (s)", ".2f"),
             ("G_inf", f"G∞ ({unit})", ".4f"), ("G_inf_err", f"block error ({unit})", ".4f"),
             ("deviation", f"G∞ − G∞(all) ({unit})", "+.4f"), ("relative_deviation", "rel. deviation", ".1%"))
-    md = [f"# Kirkwood–Buff integrals: error against frames analysed", "",
+    md = ["# Kirkwood–Buff integrals: error against frames analysed", "",
           f"{Path(topology).name} / {Path(trajectory).name}: {total} frames, species "
           + ", ".join(f"{nm} ({s!r}, {len(g)} particles)" for nm, s, g in zip(names, selections, groups))
           + f"; frames {'spread evenly over the trajectory' if sampling == 'stride' else 'from the start'}; "
@@ -375,8 +370,7 @@ def kbi_report(out: str | Path, *, topology: str | None = None, trajectory: str 
 
 
 def _plot_kbi(rows, unit, path) -> Path:
-    from multiscale.plotting import pyplot
-    from multiscale.results import atomic_path
+    from multiscale.plotting import pyplot, save_figure
 
     plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.3))
@@ -401,11 +395,7 @@ def _plot_kbi(rows, unit, path) -> Path:
     b.set_title("error against analysis time")
     b.grid(True, which="both", alpha=0.3)
     b.legend(fontsize=6)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 # --------------------------------------------------------------------- CLI

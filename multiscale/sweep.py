@@ -633,8 +633,7 @@ def load_table(path: str | os.PathLike) -> dict:
 # ----------------------------------------------------------------- the plot
 def plot_sweep(table: dict, meta: dict, path: str | os.PathLike) -> Path:
     """Fig. 13 of the report: ν̂ against x/x̄ (semi-log), one panel per varied parameter, Re and Ma annotated."""
-    from multiscale.plotting import pyplot
-    from multiscale.results import atomic_path
+    from multiscale.plotting import pyplot, save_figure
 
     plt = pyplot()
     varied = list(meta.get("varied") or [])
@@ -687,11 +686,7 @@ def plot_sweep(table: dict, meta: dict, path: str | os.PathLike) -> Path:
     for ax in list(axes.flat)[len(varied):]:
         ax.set_visible(False)
     fig.suptitle(f"{meta.get('framework', '')} viscometer sweep ({design}), cf. report Fig. 13", fontsize=10)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 # --------------------------------------------------------------- execution

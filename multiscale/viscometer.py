@@ -33,7 +33,7 @@ import numpy as np
 
 from multiscale import couette, engine, registry
 from multiscale.encoded import EncodedFluid
-from multiscale.errors import InputError, InstabilityError, ParameterError
+from multiscale.errors import InstabilityError, ParameterError
 from multiscale.lammps_files import read_ave_chunk
 from multiscale.results import load_h5, provenance, save_h5
 from multiscale.scene import Scene

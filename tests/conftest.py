@@ -1,7 +1,5 @@
 """Test configuration: slow physics validations are opt-in (``--slow`` or ``-m slow``)."""
 
-import os
-
 import pytest
 
 

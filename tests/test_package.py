@@ -1,7 +1,6 @@
 """Import cost, registry, scene rendering, results files, CLI basics."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

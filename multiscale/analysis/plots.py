@@ -99,12 +99,7 @@ def plot_profiles(results, ax=None, quantity="number_density", length_unit="Å")
 
 def save_figure(ax, path):
     """Save the figure of ``ax`` atomically to ``path`` (PNG) and close it."""
-    from multiscale.plotting import pyplot
-    from multiscale.results import atomic_path
+    from multiscale.plotting import save_figure as _save
 
-    fig = ax.figure
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    pyplot().close(fig)
+    _save(ax, path)
     return path

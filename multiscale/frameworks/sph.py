@@ -19,7 +19,6 @@ with :math:`C` from the calibrated model in ``data/sph_viscosity_model.json``
 from __future__ import annotations
 
 import json
-import math
 
 from multiscale import viscosity_model as _vm
 from multiscale._paths import data_dir

@@ -284,7 +284,7 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                 f"velocity top set {-U0:.6g} 0 0 units box",
                 "variable travel_abs atom abs(c_travel[1])",
                 "compute reversal_residual fluid reduce ave v_travel_abs",
-                f"thermo_style custom step time ke c_rho_mean v_u_fluid c_reversal_residual"],
+                "thermo_style custom step time ke c_rho_mean v_u_fluid c_reversal_residual"],
                 origin="wall reversed for as long: a Stokes flow retraces its path (report §5.1, tagged particles)",
                 styles=[("compute", "displace/atom")]))
         return sc
