@@ -101,6 +101,7 @@ class Plan:
     load_factor: float = 1.0            # contention slow-down included in the prediction
     time_unit: str = "s"                # unit of dt (the framework's time unit)
     rate_source: str = ""               # where the throughput figure comes from
+    cost_key: str = ""                  # the throughput cache's key a finished run records under
 
     @property
     def particle_steps(self) -> float:
@@ -204,6 +205,7 @@ def plan(criteria: list[Criterion], *, safety: float = 1.0, dt: float | None = N
         p.notes.append(note)
     speedup = 0.85 * ranks if ranks > 1 else 1.0
     rate, source = cost.rate()
+    p.cost_key = cost.key
     p.rate = rate * speedup
     p.step_overhead = cost.step_overhead / speedup
     p.rate_source = source

@@ -148,6 +148,24 @@ def test_throughput_cache_records_and_ignores_short_runs(tmp_path, monkeypatch):
     assert throughput.measured("x") is None                     # a broken cache is ignored
 
 
+@pytest.mark.slow
+def test_3d_runs_measure_their_own_throughput(tmp_path, monkeypatch):
+    """A 3D particle-step costs more than a 2D one: each cell records under its own key, and the planner
+    of the 3D cell predicts from the 3D figure (not the 2D one)."""
+    monkeypatch.setenv("MULTISCALE_CACHE", str(tmp_path))
+    for dim in (2, 3):
+        enc = ms.generic("oil", framework="sph", dimension=dim)
+        visc = ms.Viscometer(enc, preset="quick", **({"duration": 0.3, "adaptive": False} if dim == 3 else {}))
+        assert visc.setup.plan.cost_key == ("sph" if dim == 2 else "sph-3d")
+        res = visc.run()
+        assert res.n_particles * res.n_steps > throughput.MIN_PARTICLE_STEPS   # long enough to be recorded
+    rate2, rate3 = throughput.measured("sph"), throughput.measured("sph-3d")
+    assert rate2 is not None and rate3 is not None
+    assert rate3 < rate2 / 1.5            # measured: x2.7 in CPU time (THREE_D_SLOWDOWN)
+    enc3 = ms.generic("oil", framework="sph", dimension=3)
+    assert ms.Viscometer(enc3, preset="quick").setup.plan.rate == pytest.approx(rate3)
+
+
 # --------------------------------------------------------------- the plugin
 def _venv_with_plugin(tmp_path: Path) -> Path:
     """A fresh venv that sees this environment's packages (multiscale included) and has the plugin installed."""

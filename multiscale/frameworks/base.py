@@ -198,6 +198,17 @@ class CostModel:
             return measured, "measured on this machine"
         return self.throughput, "framework default"
 
+    def variant(self, suffix: str, slowdown: float) -> "CostModel":
+        """The cost of a heavier cell of the same framework (e.g. its 3D cell): its own cache key.
+
+        *slowdown* divides the default throughput until runs of the variant have been measured;
+        the measured figures are kept under ``key-suffix``, apart from the plain cell's.
+        """
+        if not slowdown > 0:
+            raise ValueError(f"slowdown must be positive, got {slowdown!r}")
+        return CostModel(throughput=self.throughput / slowdown, step_overhead=self.step_overhead,
+                         key=f"{self.key}-{suffix}" if self.key else "")
+
 
 # ------------------------------------------------------------------ sweeps
 @dataclass(frozen=True)

@@ -67,6 +67,10 @@ VISCOUS_COEFFICIENT = 0.0625
 # unstable at 0.54.  It binds when the support is short (the viscous limit h^2/nu then over-rates the
 # step: the measured nu is small but the pair damping is not); elsewhere the viscous limit is lower.
 AV_COEFFICIENT = 0.2
+# A 3D particle-step costs more than a 2D one (about 65 kernel neighbours against 20): measured by CPU time
+# on the quick cells (oil), 8.4e5 particle-steps/s in 2D (552 particles) against 3.1e5 in 3D (2,280), x2.7.
+# The planner divides the framework's default throughput by it until 3D runs have been measured.
+THREE_D_SLOWDOWN = 2.7
 # Wall grip: the Tait pressure P of the packed fluid holds the first rows in the wall pockets.  The
 # fluid stick-slips over the wall particles when the wall shear stress tau = rho nu U0/d is a fair
 # fraction of P *and* the wall passes the pockets fast compared with the speed sqrt(P/rho) at which
@@ -301,6 +305,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             f"the fluid would stick-slip over the wall particles; raise c0 above "
             f"{c0 * (grip / WALL_GRIP_MAX) ** (1 / 3):.3g} m/s (G ~ c0^-3) or lower --wall-speed below "
             f"{U0 * math.sqrt(WALL_GRIP_MAX / grip):.3g} m/s (G ~ U0^2)")
+    if dim == 3 and cost is not None:   # ~65 neighbours instead of ~20: its own default and its own measurements
+        cost = cost.variant("3d", THREE_D_SLOWDOWN)
     pl = plan(crit, dt=dt if dt is not None else p.get("dt"), steps_for=steps_for, particles=n_fluid + n_wall,
               cost=cost, np=np, max_wall_time=max_wall_time, time_unit="s")
     if grip > WALL_GRIP_WARN:

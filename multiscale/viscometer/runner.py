@@ -270,7 +270,7 @@ class Viscometer:
         if status == "completed" and self.np == 1:
             from multiscale import throughput
 
-            throughput.record(self.framework.name, float(steps_done) * st.n_particles, time.process_time() - cpu_start)
+            throughput.record(st.plan.cost_key or self.framework.name, float(steps_done) * st.n_particles, time.process_time() - cpu_start)
         if out is not None:
             self._save(result, out, plot=plot, force=force, status=status)
         if error is not None:
