@@ -56,6 +56,50 @@ def test_markdown_table_formats_missing_values():
 
 
 # ------------------------------------------------------------------ real runs
+# ------------------------------------------------------- convergence of a ladder
+LADDER = np.array([8, 12, 16, 24, 32, 48])
+
+
+@pytest.mark.parametrize("order", [1.0, 2.0])
+def test_convergence_recovers_a_known_order_through_noise(order):
+    rng = np.random.default_rng(7)
+    sigma = 2e-4
+    v = 5.0e-5 * (1 + 0.4 * LADDER ** -order + rng.normal(0, sigma, LADDER.size))
+    c = report.discretisation(LADDER, v, np.full(LADDER.size, 5.0e-5 * sigma), target=5.0e-5)
+    assert c["resolved"]
+    assert abs(c["order"] - order) < 3 * c["order_err"] + 0.05
+    assert abs(c["value"] / 5.0e-5 - 1) < 3 * c["value_err"] / 5.0e-5 + 1e-4
+    assert c["bound"] == pytest.approx(0.4 * 8.0 ** -order, rel=0.3)   # the term at the coarsest rung
+    assert c["statement"].startswith("converges with order")
+
+
+def test_convergence_of_a_flat_ladder_states_why_there_is_no_order():
+    """The documented oil ladder (docs/viscometer.md): flat at about -1 %, scattered beyond its stated errors."""
+    v = np.array([5.140e-5, 5.132e-5, 5.151e-5, 5.170e-5, 5.160e-5, 5.149e-5])
+    c = report.discretisation(LADDER, v, np.full(6, 1.5e-8), target=5.2e-5, unit="m^2/s")
+    assert not c["resolved"] and np.isnan(c["order"])
+    assert c["scatter"] > 3 * c["stderr"]          # the rungs scatter far more than their fit errors say
+    fit1 = c["fits"][0]
+    assert abs(fit1["A"]) < 2 * fit1["A_err"]      # the error bars were widened to the scatter (chi2 scale)
+    assert c["bound"] > abs(fit1["A"]) * 8.0 ** -1 / fit1["value"]
+    assert "no discretisation error resolved" in c["statement"] and "from the target" in c["statement"]
+
+
+def test_convergence_false_alarm_rate_is_the_two_sigma_rate():
+    """On ladders with no h term, pure noise, 'resolved' comes out about as often as a 2-sigma test should."""
+    rng = np.random.default_rng(3)
+    hits = 0
+    for _ in range(400):
+        v = 1.0 + rng.normal(0, 1e-3, LADDER.size)
+        hits += report.discretisation(LADDER, v, np.full(LADDER.size, 1e-3), orders=(1.0,))["resolved"]
+    assert 0.01 < hits / 400 < 0.15   # ~5 % for a Gaussian; wider for a t-distributed estimate on 4 dof
+
+
+def test_convergence_needs_three_rungs():
+    c = report.discretisation([8, 16], [1.0, 1.1], [0.01, 0.01])
+    assert not c["resolved"] and "at least 3" in c["statement"]
+
+
 def test_viscometer_report_on_a_small_ladder(tmp_path):
     res = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)
     rows = res["rows"]
@@ -72,6 +116,7 @@ def test_viscometer_report_on_a_small_ladder(tmp_path):
     assert [int(t["resolution"]) for t in table] == [8, 10]
     md = Path(res["paths"]["markdown"]).read_text()
     assert "| N across gap |" in md and "Cheapest resolution" in md
+    assert "at least 3" in res["convergence"]["statement"] and res["convergence"]["statement"] in md
     assert Path(res["paths"]["plot"]).stat().st_size > 10_000
     # a second report reuses the finished rungs (resumable through the sweep's point files)
     again = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)

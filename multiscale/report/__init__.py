@@ -20,13 +20,15 @@
     from the all-frames value and the analysis time.
 
 Modules: :mod:`~multiscale.report.tables` (Richardson, cheapest rung, Markdown/CSV),
+:mod:`~multiscale.report.convergence` (is a discretisation error resolved, and with which order),
 :mod:`~multiscale.report.ladder`, :mod:`~multiscale.report.kbi`, :mod:`~multiscale.report.cli`.
 """
 
 from multiscale.report.cli import add_subcommands
+from multiscale.report.convergence import discretisation
 from multiscale.report.kbi import KBI_FRAMES, kbi_report
 from multiscale.report.ladder import viscometer_report
 from multiscale.report.tables import THRESHOLDS, cheapest, markdown_table, richardson
 
 __all__ = ["viscometer_report", "kbi_report", "richardson", "cheapest", "markdown_table", "add_subcommands",
-           "THRESHOLDS", "KBI_FRAMES"]
+           "THRESHOLDS", "KBI_FRAMES", "discretisation"]

@@ -96,6 +96,10 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
         r["err_half"] = r["nu_half"] / ref["nu_half"]["value"] - 1.0
         r["err_fit"] = r["nu_fit"] / ref["nu_fit"]["value"] - 1.0
         r["err_fit_target"] = r["nu_fit"] / nu - 1.0
+    from multiscale.report.convergence import discretisation
+
+    conv = discretisation([r["resolution"] for r in done], [r["nu_fit"] for r in done],
+                          [r["nu_fit_stderr"] for r in done], target=nu, unit=vu)
     best = {"fit": cheapest(done, "err_fit"), "half": cheapest(done, "err_half"),
             "fit_vs_target": cheapest(done, "err_fit_target")}
     keys = ["resolution", "n_particles", "n_steps", "particle_steps", "wall_time", "dt",
@@ -109,7 +113,9 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
           f"(order p = {ref['nu_fit']['order']:.2f}) and of ν̂ half = {ref['nu_half']['value']:.5g} {vu} "
           f"({ref['nu_half']['method']}, p = {ref['nu_half']['order']:.2f}); 'fit vs target' is against the "
           "viscosity asked for (includes the viscosity-model error).", "",
-          markdown_table(rows, VISC_COLUMNS), "", "Cheapest resolution meeting each tolerance (and every finer rung too):",
+          markdown_table(rows, VISC_COLUMNS), "",
+          f"Convergence of ν̂ fit over every rung (weighted fits of ν = ν∞ + A N^-p, "
+          f"`multiscale.report.convergence`): {conv['statement']}.", "", "Cheapest resolution meeting each tolerance (and every finer rung too):",
           "", f"| tolerance | ν̂ fit vs {_refname(ref['nu_fit'])} | ν̂ half vs {_refname(ref['nu_half'])} | "
           "ν̂ fit vs target |", "|---:|---:|---:|---:|"]
     for thr in (f"{x:.0%}" for x in THRESHOLDS):
@@ -128,7 +134,7 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
 
     mdp = write_text_atomic(out / "viscometer_report.md", "\n".join(md) + "\n")
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png", vu)
-    return {"framework": fw.name, "units": {"nu": vu, "wall_time": "s"}, "rows": rows, "reference": ref, "cheapest": best, "target": nu,
+    return {"framework": fw.name, "units": {"nu": vu, "wall_time": "s"}, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
 
 
