@@ -70,7 +70,7 @@ def test_convergence_recovers_a_known_order_through_noise(order):
     assert abs(c["order"] - order) < 3 * c["order_err"] + 0.05
     assert abs(c["value"] / 5.0e-5 - 1) < 3 * c["value_err"] / 5.0e-5 + 1e-4
     assert c["bound"] == pytest.approx(0.4 * 8.0 ** -order, rel=0.3)   # the term at the coarsest rung
-    assert c["statement"].startswith("converges with order")
+    assert c["statement"].startswith("converges with order") and c["converging"]
 
 
 def test_convergence_of_a_flat_ladder_states_why_there_is_no_order():
@@ -83,6 +83,17 @@ def test_convergence_of_a_flat_ladder_states_why_there_is_no_order():
     assert abs(fit1["A"]) < 2 * fit1["A_err"]      # the error bars were widened to the scatter (chi2 scale)
     assert c["bound"] > abs(fit1["A"]) * 8.0 ** -1 / fit1["value"]
     assert "no discretisation error resolved" in c["statement"] and "from the target" in c["statement"]
+
+
+def test_convergence_names_a_drift_that_does_not_converge():
+    """The full-length oil ladder of docs/viscometer.md: ν̂ fit grows with N and faster at the fine end."""
+    n = np.array([8, 12, 16, 24, 32, 48])
+    v = np.array([5.140e-5, 5.132e-5, 5.143e-5, 5.166e-5, 5.181e-5, 5.241e-5])
+    err = np.array([5.4e-7, 2.5e-7, 1.4e-7, 6.7e-8, 4.3e-8, 3.1e-8])
+    c = report.discretisation(n, v, err, target=5.2e-5)
+    assert c["resolved"] and not c["converging"] and np.isnan(c["order"])
+    assert c["bound"] == pytest.approx(5.241 / 5.140 - 1, rel=1e-9)
+    assert "a drift, not a convergence" in c["statement"]
 
 
 def test_convergence_false_alarm_rate_is_the_two_sigma_rate():

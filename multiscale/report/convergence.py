@@ -78,7 +78,8 @@ def discretisation(n: Sequence[float], v: Sequence[float], stderr: Sequence[floa
     Returns
     -------
     dict
-        ``resolved`` (bool), ``order`` and ``order_err`` (nan when not resolved), ``value`` and
+        ``resolved`` (bool: a discretisation term is seen), ``converging`` (bool: it decays as a power
+        law; a resolved trend that does not is described, not extrapolated), ``order`` and ``order_err`` (nan when not resolved), ``value`` and
         ``value_err`` (the extrapolated :math:`v_\\infty`), ``bound`` (relative size of the
         discretisation term at the coarsest rung: the fitted one when resolved, its 2σ upper bound
         otherwise), ``scatter`` (RMS relative residual about the best fixed-order fit), ``stderr``
@@ -91,7 +92,7 @@ def discretisation(n: Sequence[float], v: Sequence[float], stderr: Sequence[floa
     n, v, s = n[ok], v[ok], s[ok]
     nan = float("nan")
     empty = {"resolved": False, "order": nan, "order_err": nan, "value": nan, "value_err": nan, "bound": nan,
-             "scatter": nan, "stderr": nan, "fits": [], "n_rungs": int(len(n))}
+             "scatter": nan, "stderr": nan, "fits": [], "n_rungs": int(len(n)), "converging": False}
     if len(n) < 3:
         return {**empty, "statement": f"{len(n)} finished rung(s): at least 3 are needed to fit a convergence law"}
     good = np.isfinite(s) & (s > 0)
@@ -119,14 +120,26 @@ def discretisation(n: Sequence[float], v: Sequence[float], stderr: Sequence[floa
         except (RuntimeError, ValueError):
             free = None
         if free is None or not (0.2 <= free["order"] <= 6.0) or not math.isfinite(free["order_err"]):
-            free = {"value": f0["value"], "value_err": f0["value_err"], "A": f0["A"], "order": f0["order"],
-                    "order_err": nan}
+            # a trend, but not a decaying power law: say how v moves instead of extrapolating it
+            order_ = np.argsort(n)
+            ns, vs = n[order_], v[order_]
+            total, last = vs[-1] / vs[0] - 1.0, vs[-1] / vs[-2] - 1.0
+            before = vs[-2] / vs[-3] - 1.0
+            grows = abs(last) > abs(before) and np.sign(last) == np.sign(total)
+            if target:
+                off = f"; the finest rung is {vs[-1] / target - 1:+.2%} from the target"
+            out.update(resolved=True, converging=False, value=float(vs[-1]), value_err=float(s[order_][-1]),
+                       bound=abs(total),
+                       statement=(f"v moves with N but does not converge within the ladder (no order in [0.2, 6] fits "
+                                  f"v_inf + A N^-p): {total:+.2%} from N = {ns[0]:g} to {ns[-1]:g}, {last:+.2%} over the "
+                                  f"last interval ({ns[-2]:g} to {ns[-1]:g}) against {before:+.2%} over the one before"
+                                  + (" (the steps grow: a drift, not a convergence)" if grows else "") + off))
+            return out
         term = free["A"] * nmin ** -free["order"] / free["value"]
         if target:
             off = f"; {free['value'] / target - 1:+.2%} from the target"
-        order_txt = (f"{free['order']:.2f} ± {free['order_err']:.2f}" if math.isfinite(free["order_err"])
-                     else f"{free['order']:g} (fixed; the free fit did not settle)")
-        out.update(resolved=True, order=free["order"], order_err=free["order_err"], value=free["value"],
+        order_txt = f"{free['order']:.2f} ± {free['order_err']:.2f}"
+        out.update(resolved=True, converging=True, order=free["order"], order_err=free["order_err"], value=free["value"],
                    value_err=free["value_err"], bound=abs(term),
                    statement=(f"converges with order p = {order_txt}: v_inf = {free['value']:.5g} ± "
                               f"{free['value_err']:.2g}{u}{off}; the discretisation term is {term:+.2%} at N = {nmin:g}"))
