@@ -175,3 +175,17 @@ def test_water_round_trip_to_si():
     assert "viscometer-measured" in enc.relation  # tau comes from a measured nu (data/dpd_viscosity.json)
     res = Viscometer(enc, seed=7, replicas=3).run()  # other seeds than the calibration's
     assert abs(res.nu_si - 8.93e-7) / 8.93e-7 < 0.10, res.nu_si
+
+
+@pytest.mark.slow
+def test_temperature_note_flags_the_heating_the_cell_does_not_accept():
+    """DPD velocity Verlet heats: the ideal fluid at the thermostat limit dt 0.04 by ~4 % (noted), the
+    standard fluid at dt 0.02 by ~1.7 % (accepted, DPD_VV_HEATING); both measured, not assumed."""
+    from multiscale.frameworks.dpd_viscometer import DPD_VV_HEATING
+
+    ideal = ms.Viscometer(ms.generic(params={"a": 0.0, "gamma": 4.5, "density": 3.0}, framework="dpd")).run()
+    standard = ms.Viscometer(ms.generic(params={"a": 25.0, "gamma": 4.5, "density": 3.0}, framework="dpd")).run()
+    assert ideal.dt == pytest.approx(0.04) and ideal.extra["temperature"] > 1 + DPD_VV_HEATING
+    assert any("off kT" in n for n in ideal.notes)
+    assert 1.0 < standard.extra["temperature"] < 1 + DPD_VV_HEATING
+    assert not any("off kT" in n for n in standard.notes)

@@ -50,6 +50,14 @@ def preset(name: str) -> dict:
     return {**table["defaults"], **table[name]}
 
 
+# DPD velocity Verlet heats the fluid at the planner's steps: measured on the quick preset T = 1.017 at
+# a = 25 (dt 0.02) and 1.011-1.013 for water (a = 77.6, dt 0.0114), 1.043 for the ideal fluid a = 0 at
+# the thermostat limit 0.04.  From dt 0.02 to 0.005 the viscosity moved by -0.9 +- 1.7 % (a = 25) and
+# -2.0 +- 1.8 % (water), i.e. not resolved (docs/dpd.md): the result notes a temperature off by more than
+# 2.5 % (the standard fluid's +1.7-1.8 % with a margin; the ideal fluid's +4.3 % is flagged).
+DPD_VV_HEATING = 0.025
+
+
 def criteria(a: float, gamma: float, rho: float, kT: float = 1.0, m: float = 1.0, rc: float = 1.0) -> list[Criterion]:
     tau = rc * math.sqrt(m / kT)
     # the dissipative force relaxes a particle's relative velocity at rate ~ gamma * sum_j w^2 = gamma * rho * 2 pi rc^3/15
@@ -172,6 +180,7 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                  viscosity_unit="rc^2/tau", mach=0.5 * U / c_sound, tolerance=0.05, stress=stress,
                  coord_scale=Ly,  # chunk/atom bins in reduced (fractional) coordinates
                  remove_mean_flow=True, temperature_column="c_t_profile", temperature_target=kT, name="dpd", info=info,
+                 temperature_tolerance=DPD_VV_HEATING,
                  primary="nu_stress",  # the steady -P_xy: 3x cheaper than the start-up fit at equal error (docs/dpd.md)
                  segments=[(k * n_run, 1.0 if k % 2 == 0 else -1.0) for k in range(n_half)])
 

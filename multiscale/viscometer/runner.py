@@ -255,10 +255,11 @@ class Viscometer:
                 # sampling noise of a kinetic temperature of N particles (2D: 1/sqrt(N) per sample), thermo blocks
                 noise = 1.0 / math.sqrt(max(1, st.n_particles) * max(1, len(temperatures)))
                 result.extra["temperature_noise"] = noise
-                if target and dev > 0.01 and dev > 3 * noise:
+                if target and dev > st.temperature_tolerance and dev > 3 * noise:
                     result.notes.append(f"measured temperature {result.extra['temperature']:.4f} is "
-                                        f"{100 * (result.extra['temperature'] / target - 1):+.1f} % off kT = {target:g}: "
-                                        "the time step is too large for the thermostat (halve --dt)")
+                                        f"{100 * (result.extra['temperature'] / target - 1):+.1f} % off kT = {target:g} "
+                                        f"(this cell accepts {st.temperature_tolerance:.0%}): the time step is too large "
+                                        "for the thermostat (halve --dt)")
             if stress and math.isfinite(result.nu_fit):
                 result.extra.update(nu_from_stress(stress, st, result.nu_fit))
             for key, values in hooks.items():

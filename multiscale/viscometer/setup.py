@@ -111,6 +111,9 @@ class Setup:
         Thermo column of the (profile-unbiased) temperature, for thermal fluids.
     temperature_target : float, optional
         Its target (kT).
+    temperature_tolerance : float
+        Relative deviation of the measured temperature beyond which the result carries a
+        "time step too large" note (the cell's integrator artefact it accepts).
     post_run : sequence of PostRun
     primary : str
         The estimator that answers for this cell: ``"nu_fit"`` (the start-up
@@ -148,6 +151,7 @@ class Setup:
     stress: StressRoute | None = None
     temperature_column: str | None = None
     temperature_target: float | None = None
+    temperature_tolerance: float = 0.01
     post_run: Sequence[PostRun] = ()
     primary: str = "nu_fit"
     name: str = "viscometer"
