@@ -5,15 +5,15 @@ import math
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import multiscale as ms
-from multiscale import engine, registry
+from multiscale import registry
 from multiscale.errors import ParameterError
 from multiscale.frameworks.sdpd import KB, thermal_speed
 from multiscale.frameworks.sdpd_thermal import at_rest
-from multiscale.lammps_files import read_ave_chunk
+
+from _deck_helpers import assert_export_reproduces_run
 from multiscale.viscometer import Viscometer
 
 OIL_NU, OIL_T = 5.2e-5, 298.15
@@ -104,16 +104,7 @@ def test_velocity_fluctuations_scale_as_sqrt_kT_over_m():
 def test_exported_deck_runs_with_plain_lmp(tmp_path):
     enc = ms.generic("oil", framework="sdpd", resolution=8)
     visc = Viscometer(enc, duration=0.02, frames=10, adaptive=False, workdir=tmp_path / "inproc")
-    visc.run()
-    deck = visc.export(tmp_path / "export")
-    argv = engine.lmp_command() + ["-in", deck.name, "-log", "log.lammps", "-screen", "none"]
-    proc = subprocess.run(argv, cwd=deck.parent, env=engine.subprocess_env(), capture_output=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    a = read_ave_chunk(tmp_path / "inproc" / "replica_0" / "profile.dat")
-    b = read_ave_chunk(deck.parent / "profile.dat")
-    np.testing.assert_array_equal(a["steps"], b["steps"])
-    # same seed, same binary, serial: the random forces repeat
-    np.testing.assert_allclose(a["data"], b["data"], rtol=1e-9, atol=1e-15)
+    assert_export_reproduces_run(visc, tmp_path / "export")
 
 
 @pytest.mark.slow

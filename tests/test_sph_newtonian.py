@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import multiscale as ms
-from multiscale import couette, engine, registry
+from multiscale import couette, registry
 from multiscale.errors import ParameterError
-from multiscale.lammps_files import read_ave_chunk
+
+from _deck_helpers import assert_export_reproduces_run
 from multiscale.viscometer import Viscometer
 
 OIL_NU = 5.2e-5
@@ -123,15 +124,7 @@ def test_exported_deck_runs_with_plain_lmp(tmp_path):
     enc = ms.generic(ms.Fluid(name="t", density=1000, kinematic_viscosity=3e-5), framework="sph-newtonian",
                      resolution=10)
     visc = Viscometer(enc, duration=0.1, adaptive=False, workdir=tmp_path / "inproc")
-    visc.run()
-    deck = visc.export(tmp_path / "export")
-    argv = engine.lmp_command() + ["-in", deck.name, "-log", "log.lammps", "-screen", "none"]
-    proc = subprocess.run(argv, cwd=deck.parent, env=engine.subprocess_env(), capture_output=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    a = read_ave_chunk(tmp_path / "inproc" / "replica_0" / "profile.dat")
-    b = read_ave_chunk(deck.parent / "profile.dat")
-    np.testing.assert_array_equal(a["steps"], b["steps"])
-    np.testing.assert_allclose(a["data"], b["data"], rtol=1e-9, atol=1e-15)
+    assert_export_reproduces_run(visc, tmp_path / "export")
 
 
 @pytest.mark.slow

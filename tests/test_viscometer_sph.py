@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import multiscale as ms
-from multiscale import couette, engine
-from multiscale.lammps_files import read_ave_chunk
+from multiscale import couette
+
+from _deck_helpers import assert_export_reproduces_run
 from multiscale.viscometer import Viscometer
 
 CONTRACT_KEYS = {"framework", "fluid", "params", "nu_target", "nu_half", "nu_fit", "nu_fit_stderr", "profile_rms",
@@ -79,16 +80,7 @@ def test_viscosity_independent_of_wall_speed():
 def test_exported_deck_reproduces_inprocess_profiles(tmp_path):
     enc = ms.generic(ms.Fluid(name="t", density=1000, kinematic_viscosity=3e-5), framework="sph", resolution=10)
     visc = Viscometer(enc, duration=0.3, adaptive=False, workdir=tmp_path / "inproc")
-    visc.run()
-    deck = visc.export(tmp_path / "export")
-    argv = engine.lmp_command() + ["-in", deck.name, "-log", "log.lammps", "-screen", "none"]
-    proc = subprocess.run(argv, cwd=deck.parent, env=engine.subprocess_env(), capture_output=True, timeout=300)
-    assert proc.returncode == 0
-    a = read_ave_chunk(tmp_path / "inproc" / "replica_0" / "profile.dat")
-    b = read_ave_chunk(deck.parent / "profile.dat")
-    np.testing.assert_array_equal(a["steps"], b["steps"])
-    # same binary, same deck, serial: the chunked in-process run must match plain lmp
-    np.testing.assert_allclose(a["data"], b["data"], rtol=1e-9, atol=1e-15)
+    assert_export_reproduces_run(visc, tmp_path / "export")
 
 
 @pytest.mark.slow
