@@ -172,6 +172,7 @@ class SPH(Framework):
 
         o = self.options(**options)
         given = {k for k, v in options.items() if v is not None}
+        asked = {k: options[k] for k in sorted(given) if k != "preset"}   # what the user set (a cell may refine the rest)
         if "dimension" not in given and "dimension" in preset(o["preset"]):
             o["dimension"] = int(preset(o["preset"])["dimension"])   # seed-table4: the report's pseudo-3D cell
         pr = preset(o["preset"], o["dimension"])
@@ -207,7 +208,15 @@ class SPH(Framework):
             kf = self.KERNEL_FACTOR
         params = {"density": fluid.density, "c0": c0, "q1": q1, "spacing": h,
                   "kernel_radius": kf * h, "contact_stiffness": None}
-        return self._finish(params, fluid, o, model)
+        enc = self._finish(params, fluid, o, model)
+        enc.numerics["encode_options"] = asked
+        return enc
+
+    def encoding_for_cell(self, enc: EncodedFluid, cell: dict, preset: str = "quick") -> EncodedFluid:
+        """A suspension cell sized from its bodies (:func:`multiscale.suspension.scenes.confined_encoding`)."""
+        from multiscale.suspension.scenes import confined_encoding
+
+        return confined_encoding(self, enc, cell, preset)
 
     def preset_encoding(self, name: str, **options) -> EncodedFluid | None:
         """The encoded fluid of a preset that fixes every parameter (``seed-table4``), else None."""

@@ -233,7 +233,7 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     *equilibration* is the rest stage before the shear in acoustic times d/c0
     (default: the preset's, 2).  *extras* are scene extras
     (:class:`multiscale.suspension.attach.SceneExtra`: suspended bodies, salt, a
-    meshed wall; 2D) applied to every replica's scene after the plain cell is
+    meshed wall; an extra's ``dimensions`` says which cells it is built for, default 2D only) applied to every replica's scene after the plain cell is
     built; without them the deck is the plain viscometer's, unchanged.
     """
     from multiscale.solutions import WALLS
@@ -274,6 +274,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                              f"compressible; raise c0 above {U0 / 0.3:.3g} m/s or lower --wall-speed")
     nx = max(4, int(round((length_ratio or pr["length_ratio"]) * ny)))
     nz = 1 if dim == 2 else int(depth_layers or pr.get("depth_layers", 6))
+    if dim == 3 and not depth_layers:   # a scene extra may need a deeper cell (spheres: their diameter + a gap)
+        nz = max([nz] + [int(ex.min_depth_layers(h)) for ex in extras if hasattr(ex, "min_depth_layers")])
     Lx, Lz = nx * h, nz * h
     nu = float(enc.nu_predicted)
     n_frames = int(frames or pr["frames"])
@@ -322,15 +324,16 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     r_contact = 0.5 * geo["distance"]   # wall and fluid contact spheres touch at zero overlap
     shape = f"{ny + 1} x {nx}" + (f" x {nz}" if dim == 3 else "")
 
-    if extras and dim != 2:
-        raise ParameterError("suspended bodies, salt and meshed walls are built for the 2D cell; "
-                             "drop --solid-fraction/--salt/--wall-mesh or use --dimension 2")
+    if any(dim not in getattr(ex, "dimensions", (2,)) for ex in extras):
+        raise ParameterError("salt and meshed walls are built for the 2D cell (suspended bodies for 2D and 3D); "
+                             "drop --salt/--wall-mesh or use --dimension 2")
     #: what a scene extra may rely on (box coordinates, SI; multiscale.suspension.attach)
     cell = {"Lx": Lx, "gap": d, "spacing": h, "nx": nx, "ny": ny, "rho0": rho0, "c0": c0, "q1": q1,
             "volume": vol, "precompression": s, "kernel_radius": kr, "contact_radius": r_contact,
             "contact_stiffness": E, "fluid_type": 1, "wall_types": (2, 3), "hertz_style": "smd/hertz",
             "fluid_group": "fluid", "dimension": dim, "wall_speed": U0, "dt": step, "n_equilibrate": n_eq,
-            "frame_every": nfreq, "n_shear": n_run, "wall_packing": packing}
+            "frame_every": nfreq, "n_shear": n_run, "wall_packing": packing, "Lz": Lz, "nz": nz,
+            "resolution_raised_from": enc.numerics.get("resolution_raised_from")}
 
     def scene_for(seed_value: int) -> Scene:
         sc = Scene(title=f"SPH Couette viscometer ({dim}D): {enc.fluid.name if enc.fluid else 'custom'} fluid, "

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from multiscale.errors import ParameterError
 
-__all__ = ["MIXED_OPTIONS", "extras_for"]
+__all__ = ["MIXED_OPTIONS", "extras_for", "confined_encoding"]
 
 MIXED_OPTIONS = ("solid_fraction", "particle_radius", "configurations", "salt", "wall_mesh")
 
@@ -38,9 +38,9 @@ def extras_for(enc, kw: dict) -> tuple:
         extras.append(MeshWall.from_file(opts["wall_mesh"]))
     reference = _reference(enc, kw, wall_mesh=opts.get("wall_mesh"))
     if phi:
-        from multiscale.suspension.bodies import SuspendedDisks
+        from multiscale.suspension.bodies import SuspendedBodies
 
-        d = SuspendedDisks(phi, radius=opts.get("particle_radius"), configurations=int(opts.get("configurations", 3)),
+        d = SuspendedBodies(phi, radius=opts.get("particle_radius"), configurations=int(opts.get("configurations", 3)),
                            seed=seed)
         d.reference = reference
         extras.append(d)
@@ -73,3 +73,28 @@ def _reference(enc, kw: dict, wall_mesh=None):
                           seed=1, duration=common["duration"], dt=common["dt"], adaptive=False, **cell).run(plot=False)
 
     return lambda: reference(key, run)
+
+
+def confined_encoding(fw, enc, cell: dict, preset: str = "quick"):
+    """*enc*, or the same fluid re-encoded with more spacings across the gap so that d/R_h >= CONFINEMENT_MIN.
+
+    Only what the user left to defaults is changed: a suspension (``solid_fraction`` > 0) of bodies of the
+    default radius (given in spacings), a fluid encoded without ``resolution``, ``q1``, ``c0`` or ``mach``.
+    A radius in metres keeps d/R_h whatever the resolution: it is kept, and the result's note names the ratio.
+    """
+    from multiscale.suspension.bodies import DEFAULT_RADIUS_SPACINGS, body_radius_spacings
+    from multiscale.suspension.confinement import default_resolution
+
+    if not cell.get("solid_fraction") or cell.get("particle_radius") is not None or enc.fluid is None:
+        return enc
+    asked = enc.numerics.get("encode_options")
+    if asked is None or any(k in asked for k in ("resolution", "q1", "c0", "mach")):
+        return enc
+    dim = int(enc.numerics.get("dimension", 2))
+    current = int(enc.numerics["resolution"])
+    n = default_resolution(body_radius_spacings(DEFAULT_RADIUS_SPACINGS, dim), current, dim)
+    if n == current:
+        return enc
+    new = fw.encode(enc.fluid, preset=preset, **{**asked, "resolution": n})
+    new.numerics["resolution_raised_from"] = current
+    return new

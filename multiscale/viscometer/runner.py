@@ -118,6 +118,7 @@ class Viscometer:
         self.progress = bool(progress)
         self.workdir = checks.path_or_none("workdir", workdir)   # absolute: in-process runs change directory
         cell = self.framework.cell_options(**options)
+        self.encoded = encoded = self.framework.encoding_for_cell(encoded, cell, preset)   # e.g. a suspension's resolution
         if cell.get("reversal"):
             self.adaptive = False  # the reverse stage must follow a full forward stage
         self.setup: Setup = self.framework.viscometer_setup(
