@@ -63,6 +63,44 @@ def fractions(runs: dict, label: str = "d = 20 h (d/R_h = 7.3), 48 x 20 cell", e
     save_figure(fig, FIG / "suspension_fractions.png")
 
 
+def spheres(sets: dict) -> None:
+    """3D sphere series: one table per cell, [eta] fits against Einstein's 2.5, Batchelor and KD (3D) beside."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    top = 0.11
+    for label, runs in sets.items():
+        rows = sorted(runs.values(), key=lambda r: r["solid_fraction"])
+        phi = np.array([r["solid_fraction"] for r in rows])
+        eta = np.array([r["relative_viscosity"] for r in rows])
+        err = np.array([r["relative_viscosity_err"] for r in rows])
+        conf = rows[0].get("confinement_ratio", float("nan"))
+        print(f"\n### {label} (d/R_h = {conf:.2f})\n")
+        print("| phi | spheres | eta_r (wall stress) | eta_r (start-up fit) | Einstein 1+2.5phi | Batchelor | KD 3D | "
+              "spin / free | speed / local |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for r, f in zip(rows, phi):
+            print(f"| {f:.4f} | {r['n_bodies']:.0f} | {r['relative_viscosity']:.4f} ± {r['relative_viscosity_err']:.4f} | "
+                  f"{r['relative_viscosity_fit']:.4f} ± {r['relative_viscosity_fit_err']:.4f} | "
+                  f"{rheology.einstein(f, 3):.4f} | {rheology.batchelor(f):.4f} | {rheology.krieger_dougherty(f, 3):.4f} | "
+                  f"{r.get('spin_ratio', float('nan')):.3f} ± {r.get('spin_ratio_err', float('nan')):.3f} | "
+                  f"{r.get('speed_ratio', float('nan')):.3f} |")
+        dilute = phi <= 0.1 + 1e-9
+        fit = rheology.intrinsic_viscosity(phi[dilute], eta[dilute], err[dilute])
+        print(f"\nintrinsic viscosity (wall stress, {fit['n']} fractions <= 0.1, d/R_h = {conf:.2f}): [eta] = "
+              f"{fit['slope']:.3f} ± {fit['slope_err']:.3f}; Einstein 3D = 2.5: {100 * (fit['slope'] / 2.5 - 1):+.1f} % "
+              f"(chi2_red {fit['chi2_red']:.2g})")
+        ax.errorbar(phi, eta, yerr=err, fmt="o", label=f"SPH spheres, wall stress, {label} (d/R_h = {conf:.2f})")
+        top = max(top, phi.max() * 1.05)
+    x = np.linspace(0, top, 100)
+    ax.plot(x, rheology.einstein(x, 3), "k-", label="Einstein, 1 + 2.5φ")
+    ax.plot(x, rheology.batchelor(x), "k:", label="Batchelor, 1 + 2.5φ + 6.2φ²")
+    ax.plot(x, rheology.krieger_dougherty(x, 3), "k--", label="Krieger-Dougherty, [η] = 2.5, φm = 0.64")
+    ax.set_xlabel("solid fraction φ")
+    ax.set_ylabel("relative viscosity η_r")
+    ax.legend(fontsize=7)
+    save_figure(fig, FIG / "suspension_spheres.png")
+
+
 def salting(runs: dict) -> None:
     print("\n| salt | fraction | eta_r (wall stress) | eta_r (start-up fit) |")
     print("|---|---|---|---|")
@@ -168,6 +206,24 @@ if __name__ == "__main__":
         fit = rheology.intrinsic_viscosity([r["solid_fraction"] for r in rows], [r["relative_viscosity"] for r in rows],
                                            [r["relative_viscosity_err"] for r in rows])
         print(f"\nintrinsic viscosity (wall stress, d = 30 h, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
+              f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
+    sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell", "spheres"),
+                                                  ("3D, 24 x 13 x 12 cell", "spheres_confinement"))}
+    sph = {k: v for k, v in sph.items() if v}
+    if sph:
+        print("\n## spheres (3D)")
+        spheres(sph)
+    dflt = _load(d, "defaults")
+    if dflt:
+        print("\n## the default suspension cell (2D)\n")
+        rows = sorted(dflt.values(), key=lambda r: r["solid_fraction"])
+        for r in rows:
+            print(f"| {r['solid_fraction']:.4f} | {r['n_bodies']:.0f} | {r['relative_viscosity']:.4f} ± "
+                  f"{r['relative_viscosity_err']:.4f} | {rheology.einstein(r['solid_fraction'], 2):.4f} | "
+                  f"{r.get('spin_ratio', float('nan')):.3f} |")
+        fit = rheology.intrinsic_viscosity([r["solid_fraction"] for r in rows], [r["relative_viscosity"] for r in rows],
+                                           [r["relative_viscosity_err"] for r in rows])
+        print(f"\nintrinsic viscosity (wall stress, default cell, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
               f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
     for name, fn in (("fractions", fractions), ("salting", salting), ("walls", walls)):
         runs = _load(d, name)

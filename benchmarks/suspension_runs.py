@@ -1,7 +1,8 @@
 """Acceptance runs of issue 15 (suspensions, salting, meshed walls), one simulation at a time.
 
 Usage: ``python benchmarks/suspension_runs.py NAME OUT.json`` with NAME one of
-``fractions``, ``salting``, ``walls``; each point is appended to OUT.json as it finishes
+``fractions``, ``confinement``, ``defaults``, ``spheres``,
+``spheres_confinement``, ``salting``, ``walls``; each point is appended to OUT.json as it finishes
 (a rerun skips points already there).  Plots and tables: ``benchmarks/suspension_report.py``.
 """
 
@@ -40,6 +41,17 @@ def points(name: str):
     elif name == "confinement":   # 30 spacings across the gap (d/R_h = 11 instead of 7.3), 36 x 30 cell, 1-4 disks
         for phi in (0.0218, 0.0435, 0.0653, 0.087):
             yield f"res30 phi={phi}", {"solid_fraction": phi, "configurations": 3, "resolution": 30}
+    elif name == "defaults":   # the product's default suspension cell (resolution from the disk radius: 36 x 30)
+        for phi in (0.025, 0.05, 0.075, 0.09):
+            yield f"default phi={phi}", {"solid_fraction": phi}
+    elif name == "spheres":   # 3D, 16 spacings across the gap (d/R_h = 5.85), 16 x 17 x 14 fluid, 1-4 spheres (57 particles)
+        for phi in (0.025, 0.05, 0.075, 0.1):
+            yield f"3d res16 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 1.0,
+                                          "depth_layers": 14, "dimension": 3, "resolution": 16}
+    elif name == "spheres_confinement":   # 3D, 12 spacings (d/R_h = 4.39), 24 x 13 x 12 fluid, 1-4 spheres
+        for phi in (0.025, 0.05, 0.075, 0.1):
+            yield f"3d res12 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 2.0,
+                                          "depth_layers": 12, "dimension": 3, "resolution": 12}
     elif name == "walls":
         here = Path(__file__).resolve().parent.parent / "data" / "meshes"
         yield "flat plain", {}
@@ -56,10 +68,9 @@ def main(name: str, out: str) -> None:
         if label in done and "error" not in done[label]:   # failed points are retried
             continue
         t0 = time.perf_counter()
-        wall_speed = kw.pop("wall_speed", None)
-        resolution = kw.pop("resolution", None)
-        e = (ms.generic("oil", framework="sph", **({"wall_speed": wall_speed} if wall_speed else {}),
-                        **({"resolution": resolution} if resolution else {})) if (wall_speed or resolution) else enc)
+        asked = {k: kw.pop(k) for k in ("wall_speed", "resolution", "dimension") if k in kw}
+        wall_speed = asked.get("wall_speed")
+        e = ms.generic("oil", framework="sph", **asked) if asked else enc
         try:
             v = Viscometer(e, wall_speed=wall_speed, adaptive=False, **kw)
         except Exception as exc:

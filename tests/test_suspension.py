@@ -17,14 +17,21 @@ import pytest
 import multiscale as ms
 from multiscale.cli import main
 from multiscale.errors import FileFormatError, ParameterError
-from multiscale.suspension import placement, rheology, stl
-from multiscale.suspension.bodies import SuspendedDisks, disk_sites, removed_sites
+from multiscale.suspension import confinement, placement, rheology, stl
+from multiscale.suspension.bodies import body_radius_spacings, body_sites, disk_sites, removed_sites
 from multiscale.viscometer import Viscometer
 
 
 @pytest.fixture(scope="module")
 def enc():
-    return ms.generic("oil", framework="sph")
+    """Oil in the 20-spacing cell (a resolution given: the suspension cell is not resized)."""
+    return ms.generic("oil", framework="sph", resolution=20)
+
+
+@pytest.fixture(scope="module")
+def enc3():
+    """Oil in the 3D cell at 16 spacings across the gap (h = 6.25e-5 m)."""
+    return ms.generic("oil", framework="sph", dimension=3, resolution=16)
 
 
 # ----------------------------------------------------------------- placement
@@ -81,6 +88,109 @@ def test_solid_fraction_is_whole_disks_of_the_no_slip_radius(enc):
     assert "fix bodies_rigid bodies rigid/small molecule" in deck1
     assert "set group bodies diameter 0" in deck1 and "create_box 4 box" in deck1
     assert v.setup.n_particles == 48 * 21 + 96 + 4 * (21 - 16)
+
+
+def test_sphere_sites_and_removed_fluid_are_the_3d_wall_lattice_construction():
+    s = body_sites(2.25, 3)
+    # |(i, j, k)|^2 <= 5.06: shells 0, 1, 2, 3, 4, 5 hold 1 + 6 + 12 + 8 + 6 + 24 lattice points
+    assert len(s) == 57 and body_radius_spacings(2.75, 3) == pytest.approx(math.sqrt(5) + 0.5)
+    have = {tuple(p) for p in s}
+    corners = [(a, b, c) for a in (-.5, .5) for b in (-.5, .5) for c in (-.5, .5)]
+
+    def inside(f):
+        return sum(tuple(int(round(x + d)) for x, d in zip(f, c)) in have for c in corners)
+
+    gone = removed_sites(s)
+    assert all(inside(f) >= 5 for f in gone)                 # more than half of the 8 neighbours in the sphere
+    axis = np.arange(-4, 4) + 0.5
+    kept = [f for f in np.array(np.meshgrid(axis, axis, axis, indexing="ij")).reshape(3, -1).T
+            if inside(f) and not any(np.allclose(f, g) for g in gone)]
+    assert kept and max(inside(f) for f in kept) == 4         # the flat-face pocket: four body neighbours (the walls')
+    # the removed fluid volume approximates the sphere's: 1 + 4/3 pi r_out^3 h^-3 within a shell
+    assert len(gone) == pytest.approx(4 / 3 * math.pi * math.sqrt(5) ** 3, rel=0.35)
+
+
+def _sphere_cell(enc3, **kw):
+    v = Viscometer(enc3, **{"configurations": 2, "length_ratio": 1.5, **kw})
+    return v, v.setup.info["suspension"]
+
+
+def test_spheres_fill_whole_volume_fractions_and_clear_each_other_across_x_and_z(enc3):
+    v, info = _sphere_cell(enc3, solid_fraction=0.1)
+    h, d = 6.25e-5, 1e-3
+    nx, nz = 24, v.setup.info["nz"]
+    R_h = (math.sqrt(5) + 0.5) * h
+    assert nz == 7                                            # depth sized so a sphere clears its image: 2 R_h + h
+    assert info["radius"] == pytest.approx(R_h) and info["dimension"] == 3
+    per = 4 / 3 * math.pi * R_h ** 3 / (nx * h * d * nz * h)
+    assert info["n_bodies"] == round(0.1 / per) == 3
+    assert info["solid_fraction"] == pytest.approx(3 * per)
+    assert info["confinement_ratio"] == pytest.approx(d / R_h)
+    assert v.setup.seeds == [1, 2] and v.setup.primary == "nu_stress"
+    deck = v.setup.scene_for(1).render()
+    box = re.search(r"region box block 0 (\S+) \S+ \S+ 0 (\S+) units box", deck)
+    Lx, Lz = float(box.group(1)), float(box.group(2))
+    assert (Lx, Lz) == (pytest.approx(nx * h), pytest.approx(nz * h))
+    pts = np.array([[float(x) for x in m] for m in re.findall(r"create_atoms 4 single (\S+) (\S+) (\S+) remap yes", deck)])
+    assert len(pts) == 3 * 57
+    centres = pts.reshape(3, 57, 3).mean(axis=1)              # unwrapped positions: each body is compact
+    spread = np.linalg.norm(pts.reshape(3, 57, 3) - centres[:, None], axis=-1)
+    assert spread.max() == pytest.approx(math.sqrt(5) * h)     # within R_h - h/2 of its centre
+    for i in range(3):
+        for j in range(i):
+            dd = centres[i] - centres[j]
+            dd[0] -= Lx * round(dd[0] / Lx)
+            dd[2] -= Lz * round(dd[2] / Lz)
+            assert np.linalg.norm(dd) >= 2 * R_h + h - 1e-12   # one spacing of clearance (minimum image)
+    assert np.all(centres[:, 1] - R_h >= h) and np.all(centres[:, 1] + R_h <= d - h)   # a free row at each wall
+    assert "rigid/small molecule" in deck and "region disk1_0 sphere" in deck
+    assert v.setup.n_particles == nx * 17 * nz + 2 * nx * nz + 3 * (57 - len(removed_sites(body_sites(2.25, 3))))
+
+
+def test_a_sphere_wrapped_across_z_gets_image_flags(enc3):
+    v, _ = _sphere_cell(enc3, solid_fraction=0.1, configurations=6)
+    lz = v.setup.info["nz"] * 6.25e-5
+    found = False
+    spheres = v.setup.post_run[0].hook.extra
+    for seed in v.setup.seeds:
+        cz = spheres.packings[seed].centres[:, 2]
+        deck = v.setup.scene_for(seed).render()
+        crosses = np.any((cz < 3 * 6.25e-5) | (cz > lz - 3 * 6.25e-5))
+        assert crosses == bool(re.search(r"set group body_k image -?\d+ 0 -?[1-9]", deck))
+        found |= bool(crosses)
+    assert found                 # some configuration has a sphere across the z boundary
+
+
+def test_3d_spheres_refused_at_random_close_packing_unplaceable_or_too_deep(enc3):
+    with pytest.raises(placement.PlacementError, match=r"random close packing of spheres.*0\.38"):
+        Viscometer(enc3, solid_fraction=0.64)
+    with pytest.raises(placement.PlacementError, match=r"placed only \d+ of \d+ spheres"):
+        Viscometer(enc3, solid_fraction=0.3)
+    with pytest.raises(ParameterError, match=r"own periodic image.*--depth-layers 7"):
+        Viscometer(enc3, solid_fraction=0.05, depth_layers=6)
+    with pytest.raises(ParameterError, match="salt and meshed walls are built for the 2D cell"):
+        Viscometer(enc3, salt="thin:0.1")
+
+
+def test_the_default_suspension_cell_is_sized_from_the_disk_radius():
+    """Left to defaults the gap is resolved so that d/R_h >= 10.9; what the user set is kept, with a note."""
+    v = Viscometer(ms.generic("oil", framework="sph"), solid_fraction=0.05)
+    info = v.setup.info["suspension"]
+    assert v.encoded.numerics["resolution"] == 30 and v.encoded.params["spacing"] == pytest.approx(1e-3 / 30)
+    assert info["confinement_ratio"] == pytest.approx(30 / (math.sqrt(5) + 0.5))
+    assert info["confinement_ratio"] >= confinement.CONFINEMENT_MIN
+    assert any("resolution raised from 20 to 30" in n and "d/R_h = 10.96" in n for n in v.setup.plan.notes)
+    kept = Viscometer(ms.generic("oil", framework="sph", resolution=20), solid_fraction=0.05)
+    assert kept.encoded.numerics["resolution"] == 20
+    note = [n for n in kept.setup.plan.notes if n.startswith("confinement")][0]
+    assert "d/R_h = 7.31" in note and "+18 %" in note and "widen the gap" in note
+    radius = Viscometer(ms.generic("oil", framework="sph"), solid_fraction=0.05, particle_radius=1.4e-4)
+    assert radius.encoded.numerics["resolution"] == 20        # a radius in metres: the resolution does not change d/R
+    plain = Viscometer(ms.generic("oil", framework="sph"))
+    assert plain.encoded.numerics["resolution"] == 20 and not any("confinement" in n for n in plain.setup.plan.notes)
+    # the expected excess passes through the measured points
+    for r, e, _ in confinement.MEASURED[2]:
+        assert confinement.expected_excess(r, 2) == pytest.approx(e)
 
 
 class _NoOp:
@@ -258,6 +368,13 @@ BAD = [
     ("mesh_inconsistent", ["--wall-mesh", "{flip}"], ["oriented inconsistently"]),
     ("mesh_hole", ["--wall-mesh", "{hole}"], ["hole", "close the sheet"]),
     ("mesh_not_periodic", ["--wall-mesh", "{ramp}"], ["not periodic", "one period"]),
+    ("rcp_3d", ["--dimension", "3", "--resolution", "16", "--solid-fraction", "0.64"],
+     ["random close packing of spheres", "0.38"]),
+    ("unplaceable_3d", ["--dimension", "3", "--resolution", "16", "--solid-fraction", "0.3"],
+     ["spheres", "without overlap", "lower --solid-fraction"]),
+    ("thin_3d", ["--dimension", "3", "--resolution", "16", "--solid-fraction", "0.05", "--depth-layers", "6"],
+     ["periodic image", "--depth-layers 7"]),
+    ("salt_3d", ["--dimension", "3", "--resolution", "16", "--salt", "thin:0.1"], ["2D cell", "--dimension 2"]),
 ]
 
 

@@ -19,7 +19,8 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def enc():
-    return ms.generic("oil", framework="sph")
+    """Oil in the 20-spacing cell (resolution given: the suspension cell is not resized)."""
+    return ms.generic("oil", framework="sph", resolution=20)
 
 
 def test_a_disk_moves_as_a_free_disk_in_shear(enc):
@@ -59,9 +60,26 @@ def test_a_corrugated_stl_wall_runs_and_slows_the_fluid_near_it(enc):
 def test_the_suspension_is_newtonian_over_a_fourfold_shear_rate(enc):
     rates, stress = [], []
     for U0 in (5e-4, 2e-3):
-        e = ms.generic("oil", framework="sph", wall_speed=U0)
+        e = ms.generic("oil", framework="sph", wall_speed=U0, resolution=20)
         r = Viscometer(e, wall_speed=U0, solid_fraction=0.098, configurations=2, adaptive=False).run(plot=False)
         rates.append(U0 / 1e-3)
         stress.append(r.extra["nu_effective"] * U0 / 1e-3)
     pl = rheology.power_law(rates, stress)
     assert abs(pl["n"] - 1) < 0.03, pl["verdict"]
+
+
+def test_a_sphere_in_the_3d_cell_turns_and_moves_with_the_shear():
+    """One sphere (57 particles, R_h = 2.74 h) in the 3D cell at 16 spacings, one configuration, 1 Fo.
+
+    Free sphere in simple shear (Jeffery 1922): spin -gamma_dot/2 about z, speed of the local fluid
+    U0 y/d.  Measured in this cell (docs/suspensions.md): spin 0.86-0.93 of the free value (the walls,
+    d/R_h = 5.85, slow it), speed within 2 %; and eta_r above 1 by about Einstein's 2.5 phi or more.
+    """
+    e3 = ms.generic("oil", framework="sph", dimension=3, resolution=16)
+    r = Viscometer(e3, solid_fraction=0.03, configurations=1, adaptive=False).run(plot=False)
+    x = r.extra
+    assert x["n_bodies"] == 1 and x["solid_fraction"] == pytest.approx(0.0383, rel=1e-2)
+    assert abs(x["speed_ratio"] - 1) < 0.05
+    assert 0.75 < x["spin_ratio"] < 1.05
+    excess = (x["relative_viscosity"] - 1) / x["solid_fraction"]
+    assert 1.5 < excess < 8.0, excess   # Einstein 2.5, raised by the walls (d/R_h = 5.85)

@@ -133,6 +133,8 @@ class SuspensionMeasurement:
                self.fraction_key + "_requested": self.extra.fraction,
                ("n_bodies" if self.fraction_key == "solid_fraction" else "n_salt"): float(self.layout["count"]),
                "configurations": float(len(vals))}
+        if "confinement" in self.layout:   # gap over the no-slip radius (multiscale.suspension.confinement)
+            out["confinement_ratio"] = float(self.layout["confinement"])
         for key in ("spin_ratio", "speed_ratio"):
             if all(key in v for v in vals):
                 out[key], out[key + "_err"] = mean_err([v[key] for v in vals])
