@@ -208,7 +208,7 @@ if __name__ == "__main__":
         print(f"\nintrinsic viscosity (wall stress, d = 30 h, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
               f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
     sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell", "spheres"),
-                                                  ("3D, 24 x 13 x 12 cell", "spheres_confinement"))}
+                                                  ("3D, 16 x 21 x 11 cell", "spheres_confinement"))}
     sph = {k: v for k, v in sph.items() if v}
     if sph:
         print("\n## spheres (3D)")

@@ -48,10 +48,10 @@ def points(name: str):
         for phi in (0.025, 0.05, 0.075, 0.1):
             yield f"3d res16 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 1.0,
                                           "depth_layers": 14, "dimension": 3, "resolution": 16}
-    elif name == "spheres_confinement":   # 3D, 12 spacings (d/R_h = 4.39), 24 x 13 x 12 fluid, 1-4 spheres
-        for phi in (0.025, 0.05, 0.075, 0.1):
-            yield f"3d res12 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 2.0,
-                                          "depth_layers": 12, "dimension": 3, "resolution": 12}
+    elif name == "spheres_confinement":   # 3D, 20 spacings (d/R_h = 7.31, the 2D series' first ratio), 16 x 21 x 11, 2 and 4 spheres
+        for phi in (0.05, 0.1):
+            yield f"3d res20 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 0.8,
+                                          "depth_layers": 11, "dimension": 3, "resolution": 20}
     elif name == "walls":
         here = Path(__file__).resolve().parent.parent / "data" / "meshes"
         yield "flat plain", {}
