@@ -73,7 +73,8 @@ def spheres(sets: dict) -> None:
         phi = np.array([r["solid_fraction"] for r in rows])
         eta = np.array([r["relative_viscosity"] for r in rows])
         err = np.array([r["relative_viscosity_err"] for r in rows])
-        conf = rows[0].get("confinement_ratio", float("nan"))
+        # gap / no-slip radius; runs recorded before the key existed: d/R_h of the 2.75 h default sphere
+        conf = rows[0].get("confinement_ratio") or float(label.split("h = d/")[1].split(")")[0]) / (5 ** 0.5 + 0.5)
         print(f"\n### {label} (d/R_h = {conf:.2f})\n")
         print("| phi | spheres | eta_r (wall stress) | eta_r (start-up fit) | Einstein 1+2.5phi | Batchelor | KD 3D | "
               "spin / free | speed / local |")
@@ -207,8 +208,8 @@ if __name__ == "__main__":
                                            [r["relative_viscosity_err"] for r in rows])
         print(f"\nintrinsic viscosity (wall stress, d = 30 h, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
               f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
-    sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell", "spheres"),
-                                                  ("3D, 16 x 21 x 11 cell", "spheres_confinement"))}
+    sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell (h = d/16)", "spheres"),
+                                                  ("3D, 16 x 21 x 11 cell (h = d/20)", "spheres_confinement"))}
     sph = {k: v for k, v in sph.items() if v}
     if sph:
         print("\n## spheres (3D)")

@@ -20,7 +20,7 @@ KEYS = ("nu_fit", "nu_fit_stderr", "nu_stress", "nu_effective", "nu_effective_er
         "nu_effective_fit_err", "nu_reference", "nu_reference_fit", "relative_viscosity", "relative_viscosity_err",
         "relative_viscosity_fit", "relative_viscosity_fit_err", "solid_fraction", "solid_fraction_requested",
         "salt_fraction", "n_bodies", "spin_ratio", "spin_ratio_err", "speed_ratio", "speed_ratio_err",
-        "n_particles", "wall_time", "profile_rms", "slip_top", "slip_bottom")
+        "n_particles", "wall_time", "profile_rms", "slip_top", "slip_bottom", "confinement_ratio")
 
 CELL = {"length_ratio": 2.4}
 

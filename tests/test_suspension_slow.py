@@ -68,18 +68,21 @@ def test_the_suspension_is_newtonian_over_a_fourfold_shear_rate(enc):
     assert abs(pl["n"] - 1) < 0.03, pl["verdict"]
 
 
-def test_a_sphere_in_the_3d_cell_turns_and_moves_with_the_shear():
-    """One sphere (57 particles, R_h = 2.74 h) in the 3D cell at 16 spacings, one configuration, 1 Fo.
+def test_a_sphere_in_the_3d_cell_turns_moves_and_thickens_as_einstein_says():
+    """One sphere (57 particles, R_h = 2.74 h) in the 3D series' cell (h = d/16, 16 x 17 x 14), one configuration.
 
-    Free sphere in simple shear (Jeffery 1922): spin -gamma_dot/2 about z, speed of the local fluid
-    U0 y/d.  Measured in this cell (docs/suspensions.md): spin 0.86-0.93 of the free value (the walls,
-    d/R_h = 5.85, slow it), speed within 2 %; and eta_r above 1 by about Einstein's 2.5 phi or more.
+    Independent references: a free sphere in simple shear spins at -gamma_dot/2 about the vorticity axis
+    and moves with the local fluid, U0 y/d (Jeffery 1922); a dilute suspension's eta_r - 1 = 2.5 phi
+    (Einstein 1906/1911).  Measured in this cell over three configurations (docs/suspensions.md): spin
+    0.937 +- 0.011, speed 0.990, (eta_r - 1)/phi = 2.36; asserted: spin within 0.8-1.05 (the walls,
+    d/R_h = 5.85, slow it), speed within 5 %, (eta_r - 1)/phi within 25 % of 2.5.
     """
     e3 = ms.generic("oil", framework="sph", dimension=3, resolution=16)
-    r = Viscometer(e3, solid_fraction=0.03, configurations=1, adaptive=False).run(plot=False)
+    r = Viscometer(e3, solid_fraction=0.025, configurations=1, length_ratio=1.0, depth_layers=14,
+                   adaptive=False).run(plot=False)
     x = r.extra
-    assert x["n_bodies"] == 1 and x["solid_fraction"] == pytest.approx(0.0383, rel=1e-2)
-    assert abs(x["speed_ratio"] - 1) < 0.05
-    assert 0.75 < x["spin_ratio"] < 1.05
-    excess = (x["relative_viscosity"] - 1) / x["solid_fraction"]
-    assert 1.5 < excess < 8.0, excess   # Einstein 2.5, raised by the walls (d/R_h = 5.85)
+    assert x["n_bodies"] == 1 and x["solid_fraction"] == pytest.approx(0.02394, rel=1e-3)
+    assert abs(x["speed_ratio"] - 1) < 0.05, x["speed_ratio"]
+    assert 0.8 < x["spin_ratio"] < 1.05, x["spin_ratio"]
+    slope = (x["relative_viscosity"] - 1) / x["solid_fraction"]
+    assert abs(slope / rheology.intrinsic(3) - 1) < 0.25, slope
