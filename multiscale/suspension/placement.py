@@ -130,11 +130,11 @@ def place(count: int, radius: float, lo, hi, periodic, *, seed: int, min_gap: fl
         centres.append(c)
     if len(centres) < count:
         lim = LIMITS.get(dim, LIMITS[2])
-        raise PlacementError(
+        raise PlacementError(   # kept under the CLI's 300-character line
             f"placed only {len(centres)} of {count} {lim['body']} of radius {radius:.3g} m without overlap "
-            f"(clearance {min_gap:.3g} m) in {attempts} attempts: random sequential addition jams at "
-            f"{lim['rsa']:g} ({lim['rsa_source']}) and the clearance and walls lower it; lower --solid-fraction "
-            "or --particle-radius, or lengthen the cell (--length-ratio)")
+            f"(random sequential addition jams at {lim['rsa']:g}, {lim['rsa_source']}, lower with the clearance "
+            "and walls): lower --solid-fraction or --particle-radius, or enlarge the cell "
+            f"(--length-ratio{', --depth-layers' if dim == 3 else ''})")
     return Packing(np.asarray(centres).reshape(count, len(lo)), float(radius), int(seed), attempts)
 
 
