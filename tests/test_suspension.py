@@ -183,7 +183,7 @@ def test_the_default_suspension_cell_is_sized_from_the_disk_radius():
     kept = Viscometer(ms.generic("oil", framework="sph", resolution=20), solid_fraction=0.05)
     assert kept.encoded.numerics["resolution"] == 20
     note = [n for n in kept.setup.plan.notes if n.startswith("confinement")][0]
-    assert "d/R_h = 7.31" in note and "+18 %" in note and "widen the gap" in note
+    assert "d/R_h = 7.31" in note and "+18 % against Einstein's 2" in note and "widen the gap" in note
     radius = Viscometer(ms.generic("oil", framework="sph"), solid_fraction=0.05, particle_radius=1.4e-4)
     assert radius.encoded.numerics["resolution"] == 20        # a radius in metres: the resolution does not change d/R
     plain = Viscometer(ms.generic("oil", framework="sph"))

@@ -233,7 +233,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
     *equilibration* is the rest stage before the shear in acoustic times d/c0
     (default: the preset's, 2).  *extras* are scene extras
     (:class:`multiscale.suspension.attach.SceneExtra`: suspended bodies, salt, a
-    meshed wall; an extra's ``dimensions`` says which cells it is built for, default 2D only) applied to every replica's scene after the plain cell is
+    meshed wall; an extra's ``dimensions`` names the cells it is built for, 2D
+    only by default) applied to every replica's scene after the plain cell is
     built; without them the deck is the plain viscometer's, unchanged.
     """
     from multiscale.solutions import WALLS

@@ -57,7 +57,8 @@ from multiscale.scene import Part
 from multiscale.suspension.attach import hertz_term, redefine_groups
 from multiscale.suspension.placement import Packing, check_fraction, place
 
-__all__ = ["body_sites", "disk_sites", "body_radius_spacings", "removed_sites", "SuspendedBodies", "SuspendedDisks", "BODY_FILE"]
+__all__ = ["body_sites", "disk_sites", "body_radius_spacings", "removed_sites", "SuspendedBodies", "SuspendedDisks",
+           "BODY_FILE"]
 
 BODY_FILE = "bodies.dat"
 #: rows of free fluid kept between a disk and the wall-gripping first fluid row

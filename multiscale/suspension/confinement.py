@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 __all__ = ["CONFINEMENT_MIN", "MEASURED", "expected_excess", "default_resolution", "note"]
 
 #: the default cell keeps the gap at least this many body radii (the measured 2D cell: 30 h / 2.74 h)
@@ -35,15 +37,18 @@ MEASURED = {2: ((7.31, 0.176, 0.026), (10.96, 0.058, 0.026))}
 def expected_excess(ratio: float, dimension: int = 2) -> float | None:
     """Excess of [eta] over Einstein's at gap/radius *ratio*, from the measured points (None: not measured).
 
-    A power law ``a (R_h/d)^p`` through the two measured points of the
-    dimension (p = 2.7 in 2D); outside their range it is an extrapolation.
+    Where every measured excess of the dimension is positive (2D), a power law ``a (R_h/d)^p`` through
+    the first and last points (p = 2.7 in 2D), an extrapolation outside them; otherwise (3D, where the
+    excess is not a wall effect alone) linear between the points and the nearest point outside.
     """
     pts = MEASURED.get(int(dimension))
     if not pts or ratio <= 0:
         return None
     (r1, e1, _), (r2, e2, _) = pts[0], pts[-1]
-    p = math.log(e1 / e2) / math.log(r2 / r1)
-    return float(e1 * (r1 / ratio) ** p)
+    if len(pts) > 1 and all(e > 0 for _, e, _ in pts):
+        p = math.log(e1 / e2) / math.log(r2 / r1)
+        return float(e1 * (r1 / ratio) ** p)
+    return float(np.interp(ratio, [r for r, _, _ in pts], [e for _, e, _ in pts]))
 
 
 def default_resolution(radius_spacings: float, current: int, dimension: int = 2) -> int:
@@ -56,20 +61,23 @@ def default_resolution(radius_spacings: float, current: int, dimension: int = 2)
 
 def note(ratio: float, dimension: int = 2, *, raised_from: int | None = None, resolution: int | None = None) -> str:
     """One line for the result: the confinement ratio and what it does to the measured viscosity."""
-    einstein = 2.0 if int(dimension) == 2 else 2.5
-    ex = expected_excess(ratio, dimension)
-    pts = MEASURED.get(int(dimension), ())
-    measured = "; ".join(f"+{100 * e:.1f} ± {100 * s:.1f} % at d/R_h = {r:.2f}" for r, e, s in pts)
+    dim = int(dimension)
+    einstein = 2.0 if dim == 2 else 2.5
+    ex = expected_excess(ratio, dim)
+    pts = MEASURED.get(dim, ())
+    measured = "; ".join(f"{100 * e:+.1f} ± {100 * s:.1f} % at d/R_h = {r:.2f}" for r, e, s in pts)
     head = f"confinement d/R_h = {ratio:.2f}"
     if raised_from is not None and resolution is not None:
         head += (f" (resolution raised from {raised_from} to {resolution} spacings across the gap so that "
                  f"d/R_h >= {CONFINEMENT_MIN:g}; --resolution N keeps another)")
     if ex is None:
         return (f"{head}: the walls raise the intrinsic viscosity above Einstein's {einstein:g} by an amount not "
-                f"measured in {dimension}D (2D: {'; '.join(f'+{100 * e:.1f} % at {r:.2f}' for r, e, _ in MEASURED[2])})")
+                f"measured in {dim}D (2D: {'; '.join(f'+{100 * e:.1f} % at {r:.2f}' for r, e, _ in MEASURED[2])})")
     lo, hi = pts[0][0] - 0.005, pts[-1][0] + 0.005
-    where = "interpolated" if lo <= ratio <= hi else "extrapolated"
+    model = all(e > 0 for _, e, _ in pts) and len(pts) > 1
+    where = ("interpolated" if lo <= ratio <= hi else "extrapolated") if model else \
+        ("interpolated" if lo <= ratio <= hi else "nearest measured point")
     advice = "" if ratio >= CONFINEMENT_MIN else (f"; widen the gap or lower the radius to d/R_h >= {CONFINEMENT_MIN:g} "
-                                                   "for a smaller excess")
-    return (f"{head}: the walls raise the intrinsic viscosity above Einstein's {einstein:g} by about "
-            f"+{100 * ex:.0f} % ({where}; measured {measured}){advice}")
+                                                   "for a smaller wall effect")
+    return (f"{head}: expect the intrinsic viscosity {100 * ex:+.0f} % against Einstein's {einstein:g} "
+            f"({where}; measured {measured}){advice}")
