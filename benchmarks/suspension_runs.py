@@ -1,7 +1,8 @@
 """Acceptance runs of issue 15 (suspensions, salting, meshed walls), one simulation at a time.
 
 Usage: ``python benchmarks/suspension_runs.py NAME OUT.json`` with NAME one of
-``fractions``, ``salting``, ``walls``; each point is appended to OUT.json as it finishes
+``fractions``, ``confinement``, ``defaults``, ``spheres``,
+``spheres_confinement``, ``salting``, ``walls``; each point is appended to OUT.json as it finishes
 (a rerun skips points already there).  Plots and tables: ``benchmarks/suspension_report.py``.
 """
 
@@ -19,7 +20,7 @@ KEYS = ("nu_fit", "nu_fit_stderr", "nu_stress", "nu_effective", "nu_effective_er
         "nu_effective_fit_err", "nu_reference", "nu_reference_fit", "relative_viscosity", "relative_viscosity_err",
         "relative_viscosity_fit", "relative_viscosity_fit_err", "solid_fraction", "solid_fraction_requested",
         "salt_fraction", "n_bodies", "spin_ratio", "spin_ratio_err", "speed_ratio", "speed_ratio_err",
-        "n_particles", "wall_time", "profile_rms", "slip_top", "slip_bottom")
+        "n_particles", "wall_time", "profile_rms", "slip_top", "slip_bottom", "confinement_ratio")
 
 CELL = {"length_ratio": 2.4}
 
@@ -40,6 +41,17 @@ def points(name: str):
     elif name == "confinement":   # 30 spacings across the gap (d/R_h = 11 instead of 7.3), 36 x 30 cell, 1-4 disks
         for phi in (0.0218, 0.0435, 0.0653, 0.087):
             yield f"res30 phi={phi}", {"solid_fraction": phi, "configurations": 3, "resolution": 30}
+    elif name == "defaults":   # the product's default suspension cell (resolution from the disk radius: 36 x 30)
+        for phi in (0.025, 0.05, 0.075, 0.09):
+            yield f"default phi={phi}", {"solid_fraction": phi}
+    elif name == "spheres":   # 3D, 16 spacings across the gap (d/R_h = 5.85), 16 x 17 x 14 fluid, 1-4 spheres (57 particles)
+        for phi in (0.025, 0.05, 0.075, 0.1):
+            yield f"3d res16 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 1.0,
+                                          "depth_layers": 14, "dimension": 3, "resolution": 16}
+    elif name == "spheres_confinement":   # 3D, 20 spacings (d/R_h = 7.31, the 2D series' first ratio), 16 x 21 x 11, 2 and 4 spheres
+        for phi in (0.05, 0.1):
+            yield f"3d res20 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 0.8,
+                                          "depth_layers": 11, "dimension": 3, "resolution": 20}
     elif name == "walls":
         here = Path(__file__).resolve().parent.parent / "data" / "meshes"
         yield "flat plain", {}
@@ -56,10 +68,9 @@ def main(name: str, out: str) -> None:
         if label in done and "error" not in done[label]:   # failed points are retried
             continue
         t0 = time.perf_counter()
-        wall_speed = kw.pop("wall_speed", None)
-        resolution = kw.pop("resolution", None)
-        e = (ms.generic("oil", framework="sph", **({"wall_speed": wall_speed} if wall_speed else {}),
-                        **({"resolution": resolution} if resolution else {})) if (wall_speed or resolution) else enc)
+        asked = {k: kw.pop(k) for k in ("wall_speed", "resolution", "dimension") if k in kw}
+        wall_speed = asked.get("wall_speed")
+        e = ms.generic("oil", framework="sph", **asked) if asked else enc
         try:
             v = Viscometer(e, wall_speed=wall_speed, adaptive=False, **kw)
         except Exception as exc:
