@@ -178,7 +178,7 @@ def test_the_default_suspension_cell_is_sized_from_the_disk_radius():
     info = v.setup.info["suspension"]
     assert v.encoded.numerics["resolution"] == 30 and v.encoded.params["spacing"] == pytest.approx(1e-3 / 30)
     assert info["confinement_ratio"] == pytest.approx(30 / (math.sqrt(5) + 0.5))
-    assert info["confinement_ratio"] >= confinement.CONFINEMENT_MIN
+    assert info["confinement_ratio"] >= confinement.CONFINEMENT_MIN[2]
     assert any("resolution raised from 20 to 30" in n and "d/R_h = 10.96" in n for n in v.setup.plan.notes)
     kept = Viscometer(ms.generic("oil", framework="sph", resolution=20), solid_fraction=0.05)
     assert kept.encoded.numerics["resolution"] == 20
@@ -189,8 +189,15 @@ def test_the_default_suspension_cell_is_sized_from_the_disk_radius():
     plain = Viscometer(ms.generic("oil", framework="sph"))
     assert plain.encoded.numerics["resolution"] == 20 and not any("confinement" in n for n in plain.setup.plan.notes)
     # the expected excess passes through the measured points
-    for r, e, _ in confinement.MEASURED[2]:
-        assert confinement.expected_excess(r, 2) == pytest.approx(e)
+    for dim in (2, 3):
+        for r, e, _ in confinement.MEASURED[dim]:
+            assert confinement.expected_excess(r, dim) == pytest.approx(e)
+    # 3D: the measured 16-spacing cell is the default (d/R_h = 5.85 >= 5.8); a coarser one is raised to it
+    three = Viscometer(ms.generic("oil", framework="sph", dimension=3), solid_fraction=0.05)
+    assert three.encoded.numerics["resolution"] == 16
+    assert any("d/R_h = 5.85" in n and "-7 % against Einstein's 2.5" in n for n in three.setup.plan.notes)
+    coarse = Viscometer(ms.generic("oil", framework="sph", dimension=3, gap=0.75e-3, resolution=12), solid_fraction=0.05)
+    assert coarse.encoded.numerics["resolution"] == 12 and any("widen the gap" in n for n in coarse.setup.plan.notes)
 
 
 class _NoOp:

@@ -13,11 +13,24 @@ d / R_h        cell          [eta] (wall stress)  against Einstein 2
 10.96          36 x 30       2.117 +- 0.051       +5.8 %
 =============  ============  ===================  ==================
 
-so the default cell of a suspension keeps ``d / R_h >=`` :data:`CONFINEMENT_MIN`
-(the measured 10.96 cell): with the default radius, given in spacings, the
-gap is resolved by more spacings (:func:`default_resolution`); a radius
-given in metres or a resolution given by the user is kept, and the result's
-note names the ratio and the excess to expect (:func:`note`).
+and in the 3D cell (spheres of R_h = 2.74 h, ``benchmarks/suspension_runs.py
+spheres|spheres_confinement``):
+
+=============  ============  ===================  ==================
+d / R_h        cell          [eta] (wall stress)  against Einstein 2.5
+=============  ============  ===================  ==================
+5.85           16 x 17 x 14  2.330 +- 0.050       -6.8 %
+7.31           16 x 21 x 11  2.400 +- 0.080       -4.0 % (2 fractions)
+=============  ============  ===================  ==================
+
+(in 3D the deviation is not a wall effect alone, and the two ratios agree
+within their errors).  The stated bound: the default cell of a suspension
+keeps ``d / R_h >=`` :data:`CONFINEMENT_MIN` of its dimension, the ratio at
+which the measured [eta] is within 7 % of Einstein's (2D 10.96: +5.8 %; 3D
+5.85: -6.8 %).  With the default radius, given in spacings, the gap is
+resolved by more spacings (:func:`default_resolution`); a radius given in
+metres or a resolution given by the user is kept, and the result's note
+names the ratio and the deviation to expect (:func:`note`).
 """
 
 from __future__ import annotations
@@ -28,10 +41,12 @@ import numpy as np
 
 __all__ = ["CONFINEMENT_MIN", "MEASURED", "expected_excess", "default_resolution", "note"]
 
-#: the default cell keeps the gap at least this many body radii (the measured 2D cell: 30 h / 2.74 h)
-CONFINEMENT_MIN = 10.9
+#: the default cell keeps the gap at least this many body radii, per dimension (the measured cells:
+#: 2D 30 h / 2.74 h, 3D 16 h / 2.74 h; [eta] within 7 % of Einstein's there)
+CONFINEMENT_MIN = {2: 10.9, 3: 5.8}
 #: (d/R_h, excess of the intrinsic viscosity over Einstein's, its standard error), measured per dimension
-MEASURED = {2: ((7.31, 0.176, 0.026), (10.96, 0.058, 0.026))}
+MEASURED = {2: ((7.31, 0.176, 0.026), (10.96, 0.058, 0.026)),
+            3: ((5.85, -0.068, 0.020), (7.31, -0.040, 0.032))}
 
 
 def expected_excess(ratio: float, dimension: int = 2) -> float | None:
@@ -56,7 +71,7 @@ def default_resolution(radius_spacings: float, current: int, dimension: int = 2)
 
     Never below *current* (the preset's resolution).
     """
-    return max(int(current), int(math.ceil(CONFINEMENT_MIN * radius_spacings - 1e-9)))
+    return max(int(current), int(math.ceil(CONFINEMENT_MIN[int(dimension)] * radius_spacings - 1e-9)))
 
 
 def note(ratio: float, dimension: int = 2, *, raised_from: int | None = None, resolution: int | None = None) -> str:
@@ -69,7 +84,7 @@ def note(ratio: float, dimension: int = 2, *, raised_from: int | None = None, re
     head = f"confinement d/R_h = {ratio:.2f}"
     if raised_from is not None and resolution is not None:
         head += (f" (resolution raised from {raised_from} to {resolution} spacings across the gap so that "
-                 f"d/R_h >= {CONFINEMENT_MIN:g}; --resolution N keeps another)")
+                 f"d/R_h >= {CONFINEMENT_MIN[dim]:g}; --resolution N keeps another)")
     if ex is None:
         return (f"{head}: the walls raise the intrinsic viscosity above Einstein's {einstein:g} by an amount not "
                 f"measured in {dim}D (2D: {'; '.join(f'+{100 * e:.1f} % at {r:.2f}' for r, e, _ in MEASURED[2])})")
@@ -77,7 +92,7 @@ def note(ratio: float, dimension: int = 2, *, raised_from: int | None = None, re
     model = all(e > 0 for _, e, _ in pts) and len(pts) > 1
     where = ("interpolated" if lo <= ratio <= hi else "extrapolated") if model else \
         ("interpolated" if lo <= ratio <= hi else "nearest measured point")
-    advice = "" if ratio >= CONFINEMENT_MIN else (f"; widen the gap or lower the radius to d/R_h >= {CONFINEMENT_MIN:g} "
+    advice = "" if ratio >= CONFINEMENT_MIN[dim] else (f"; widen the gap or lower the radius to d/R_h >= {CONFINEMENT_MIN[dim]:g} "
                                                    "for a smaller wall effect")
     return (f"{head}: expect the intrinsic viscosity {100 * ex:+.0f} % against Einstein's {einstein:g} "
             f"({where}; measured {measured}){advice}")
