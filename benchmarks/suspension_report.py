@@ -1,7 +1,9 @@
 """Tables and figures of the issue-15 acceptance runs (``benchmarks/suspension_runs.py``).
 
 Usage: ``python benchmarks/suspension_report.py RUNS_DIR`` with RUNS_DIR holding
-``fractions.json``, ``salting.json``, ``walls.json``; figures go to
+``fractions.json``, ``confinement.json``, ``spheres.json``, ``spheres_confinement.json``,
+``salting.json``, ``walls.json`` and ``defaults.json`` (the CLI runs of the default cell,
+``multiscale viscometer sph --fluid oil --solid-fraction PHI --json``, one label per output); figures go to
 ``docs/figures/``, Markdown tables to stdout.
 """
 

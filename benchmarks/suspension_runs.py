@@ -1,7 +1,7 @@
 """Acceptance runs of issue 15 (suspensions, salting, meshed walls), one simulation at a time.
 
 Usage: ``python benchmarks/suspension_runs.py NAME OUT.json`` with NAME one of
-``fractions``, ``confinement``, ``defaults``, ``spheres``,
+``fractions``, ``confinement``, ``spheres``,
 ``spheres_confinement``, ``salting``, ``walls``; each point is appended to OUT.json as it finishes
 (a rerun skips points already there).  Plots and tables: ``benchmarks/suspension_report.py``.
 """
@@ -41,9 +41,6 @@ def points(name: str):
     elif name == "confinement":   # 30 spacings across the gap (d/R_h = 11 instead of 7.3), 36 x 30 cell, 1-4 disks
         for phi in (0.0218, 0.0435, 0.0653, 0.087):
             yield f"res30 phi={phi}", {"solid_fraction": phi, "configurations": 3, "resolution": 30}
-    elif name == "defaults":   # the product's default suspension cell (resolution from the disk radius: 36 x 30)
-        for phi in (0.025, 0.05, 0.075, 0.09):
-            yield f"default phi={phi}", {"solid_fraction": phi}
     elif name == "spheres":   # 3D, 16 spacings across the gap (d/R_h = 5.85), 16 x 17 x 14 fluid, 1-4 spheres (57 particles)
         for phi in (0.025, 0.05, 0.075, 0.1):
             yield f"3d res16 phi={phi}", {"solid_fraction": phi, "configurations": 3, "length_ratio": 1.0,
