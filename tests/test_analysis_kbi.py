@@ -8,6 +8,7 @@ from multiscale.analysis.kirkwood_buff import (extrapolate_kbi, finite_volume_kb
                                                ganguly_correction, running_kbi, u2_kbi)
 
 from _analysis_helpers import ideal_gas, memory_universe
+from multiscale.errors import ParameterError
 
 # --------------------------------------------------------------- analytic RDF
 G_EXACT = {1: -1.78470, 2: -2.04102, 3: -2.12813}   # ANCHORS §6 (Krüger test RDF)
@@ -265,3 +266,22 @@ def test_fast_kernel_counts_equal_mdanalysis_pair_for_pair(nbins):
     d = distance_array(a, a, box=box)
     assert np.array_equal(pair_histogram(a, None, box=box, max_elements=1000, **kw),
                           ref(d[np.triu_indices(800, 1)]))
+
+
+def test_pooling_two_halves_equals_the_whole_trajectory():
+    """KirkwoodBuff.pool on two segments gives exactly the analysis of all their frames."""
+    from multiscale.analysis import KirkwoodBuff
+
+    u = ideal_gas(n=300, frames=40, box=18.0, seed=8)
+    sel = [u.atoms[:200], u.atoms[200:]]
+    whole = KirkwoodBuff(sel, nbins=40).run().results
+    a = KirkwoodBuff(sel, nbins=40).run(stop=20)
+    b = KirkwoodBuff(sel, nbins=40).run(start=20)
+    pooled = a.pool([b]).results
+    for key in ("G_inf", "G_inf_err", "G_inf_jackknife", "rdf"):
+        assert np.allclose(pooled[key], whole[key], rtol=1e-12, atol=1e-12), key
+    assert a.n_frames == 40
+    with pytest.raises(ParameterError):
+        a.pool([KirkwoodBuff(sel, nbins=50).run(stop=5)])
+    with pytest.raises(ParameterError):
+        a.pool([KirkwoodBuff(sel, nbins=40)])

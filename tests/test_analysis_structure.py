@@ -77,3 +77,38 @@ def test_s0_of_an_ideal_gas_trajectory_is_one():
     bt = s0_from_kbi(kb2.results)
     assert abs(bt["S0"] - 1.0) < 4 * bt["S0_err"] + 0.01
     assert bt["S_cc"] == pytest.approx(1000 * 500 / 1500 ** 2, rel=0.1)
+
+
+def test_jackknife_error_of_a_mean_is_the_standard_error():
+    """For a mean, leave-one-out estimates give exactly std/sqrt(n) (the textbook identity)."""
+    from multiscale.analysis.structure_factor import jackknife_error
+
+    x = np.random.default_rng(5).normal(size=12)
+    loo = np.array([np.delete(x, b).mean() for b in range(len(x))])
+    assert jackknife_error(loo) == pytest.approx(x.std(ddof=1) / np.sqrt(len(x)), rel=1e-12)
+    assert np.isnan(jackknife_error([1.0]))
+
+
+def test_s0_and_gamma_errors_describe_the_scatter_of_independent_trajectories():
+    """Error bars against the measured scatter of 24 independent ideal-gas trajectories.
+
+    Two random labels of an ideal gas: S_NN(0) = 1 and Gamma = 1 exactly.  The jackknife
+    errors (covariance of the G_ij kept) must describe the trajectory-to-trajectory
+    scatter (in a dense liquid, unlike here, the independent propagation is far too wide:
+    docs/chain.md).
+    """
+    from multiscale.analysis import KirkwoodBuff
+
+    s0, gam, e_s, e_g = [], [], [], []
+    for seed in range(24):
+        u = ideal_gas(n=400, frames=20, box=16.0, seed=100 + seed)
+        out = s0_from_kbi(KirkwoodBuff([u.atoms[:280], u.atoms[280:]], nbins=40).run().results)
+        assert out["error_method"] == "jackknife"
+        s0.append(out["S0"]); gam.append(out["gamma"])
+        e_s.append(out["S0_err"]); e_g.append(out["gamma_err"])
+    # 24 samples: the sample std is known to about +-15 % (one sigma)
+    for vals, errs in ((s0, e_s), (gam, e_g)):
+        ratio = np.mean(errs) / np.std(vals, ddof=1)
+        assert 0.6 < ratio < 1.6, ratio
+    assert abs(np.mean(s0) - 1.0) < 4 * np.std(s0) / np.sqrt(24)
+    assert abs(np.mean(gam) - 1.0) < 4 * np.std(gam) / np.sqrt(24)

@@ -179,14 +179,49 @@ def test_full_chain_on_the_martini_mixture(tmp_path, capsys):
         assert (out / png).stat().st_size > 1000
 
 
-def test_averaged_newton_update():
-    from multiscale.chain.calibrate import _root_estimate
+def test_stopping_rule():
+    from multiscale.chain.calibrate import verdict
 
-    # exact linear response: one step lands on the root whatever the start
-    y = lambda x: 2.0 + 0.606 * x
-    assert _root_estimate([(10.0, y(10.0))], y(48.0), 0.606) == pytest.approx(48.0)
-    # noisy response: the mean of the root estimates is closer than the last one alone
-    rng = np.random.default_rng(3)
-    hist = [(x, y(x) + rng.normal(0, 3.0)) for x in (48.0, 45.0, 50.0, 47.0, 49.0, 46.0, 48.0, 47.0)]
-    single = [abs(x + (y(48.0) - v) / 0.606 - 48.0) for x, v in hist]
-    assert abs(_root_estimate(hist, y(48.0), 0.606) - 48.0) < np.mean(single)
+    tol = {"s0": 0.05, "gamma": 0.10}
+    # a central value outside its tolerance fails whatever its error bar
+    assert verdict({"s0": 0.06, "gamma": 0.0}, {"s0": 0.10, "gamma": 0.01}, tol) == "fail"
+    # inside by more than 1.5 sigma: pass; inside but within 1.5 sigma of the edge: sample more
+    assert verdict({"s0": 0.02, "gamma": -0.03}, {"s0": 0.015, "gamma": 0.04}, tol) == "pass"
+    assert verdict({"s0": 0.02, "gamma": -0.03}, {"s0": 0.025, "gamma": 0.04}, tol) == "more"
+    assert verdict({"s0": -0.04}, {"s0": 0.001}, {"s0": 0.05}) == "pass"
+
+
+def test_newton_step_uses_a_resolved_secant_and_the_theory_slope_otherwise():
+    from multiscale.chain.calibrate import newton_step
+
+    y = lambda x: 2.0 + 0.5 * x          # true slope 0.5; the "theory" says 0.606
+    # one point: the theory slope, which misses the root by the slope error
+    x1, s1 = newton_step([(40.0, y(40.0), 0.1)], y(48.0), 0.606)
+    assert s1 == 0.606 and x1 == pytest.approx(40.0 + 4.0 / 0.606)
+    # two points resolved by their errors: the secant lands on the root of a linear response
+    x2, s2 = newton_step([(40.0, y(40.0), 0.1), (x1, y(x1), 0.1)], y(48.0), 0.606)
+    assert s2 == pytest.approx(0.5) and x2 == pytest.approx(48.0)
+    # two points closer than their noise: the theory slope again
+    x3, s3 = newton_step([(40.0, y(40.0), 2.0), (41.0, y(41.0), 2.0)], y(48.0), 0.606)
+    assert s3 == 0.606
+    # a secant of the wrong sign (noise) is never used
+    _, s4 = newton_step([(40.0, 30.0, 0.01), (44.0, 20.0, 0.01)], 25.0, 0.606)
+    assert s4 == 0.606
+
+
+def test_calibration_pools_segments_until_decided(tmp_path):
+    """A tiny one-species box whose target is its own Groot-Warren S(0): segments pool, the rule decides."""
+    from multiscale.chain.calibrate import calibrate
+    from multiscale.frameworks.dpd_mixture import DPDBox
+
+    box = DPDBox(a=[[25.0]], x=[1.0], n_beads=600, t_equilibrate=5.0, t_sample=30.0, t_frame=1.0)
+    p = {"a_ii": 25.0, "s0_target": mapping.s0_from_a(25.0), "density": 3.0, "gamma": 4.5}
+    r = calibrate(p, box, workdir=tmp_path, kbi_step=1, max_iterations=2, max_segments=3, confidence=1.5,
+                  log=None)
+    it = r["iterations"][0]
+    assert it["n_segments"] == len(it["seeds"]) == len(set(it["seeds"])) >= 1
+    assert it["n_frames_kbi"] == 31 * it["n_segments"]
+    assert it["verdict"] in ("pass", "fail", "marginal")
+    if it["verdict"] == "pass":
+        assert abs(it["misfit"]["s0"]) + 1.5 * it["misfit_err"]["s0"] <= 0.05
+    assert it["s0_err"] > 0

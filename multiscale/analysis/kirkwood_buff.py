@@ -68,7 +68,7 @@ RESULT_LENGTH_POWERS = {
     "frame_volumes": 3, "running_kbi": 3, "running_kbi_raw": 3, "fv_kbi": 3, "u2": 3,
     "G_inf": 3, "G_inf_err": 3, "G_inf_extrapolation": 3, "G_inf_extrapolation_err": 3,
     "G_inf_u2": 3, "G_inf_u2_err": 3, "G_inf_running": 3, "G_inf_running_err": 3,
-    "F_inf": 4, "rdf": 0, "rdf_raw": 0, "rdf_nn": 0,
+    "G_inf_jackknife": 3, "F_inf": 4, "rdf": 0, "rdf_raw": 0, "rdf_nn": 0,
 }
 
 
@@ -342,6 +342,9 @@ class KirkwoodBuff(CheckedFrames, AnalysisBase):
     results.G_inf, results.G_inf_err : (n, n) — chosen estimator and its
         block standard error (L³); also ``G_inf_extrapolation``,
         ``G_inf_u2``, ``G_inf_running`` and their ``*_err``.
+    results.G_inf_jackknife : (n_blocks, n, n) — the chosen estimator with one
+        frame block left out, for errors of functions of the whole G matrix
+        (:func:`.structure_factor.jackknife_error`; NaN with fewer than two blocks) (L³).
     results.F_inf : (n, n) — surface term from the extrapolation (L⁴).
     results.frame_counts : (n_frames, n_pairs, nbins) int — raw per-frame
         pair counts (unordered pairs for i = j); ``results.frame_volumes``.
@@ -548,9 +551,51 @@ class KirkwoodBuff(CheckedFrames, AnalysisBase):
         out["G_inf_running"] = out["running_kbi"][..., win].mean(axis=-1)
         return out
 
+    def pool(self, others):
+        """Re-estimate from the frames of this run and of finished runs on the same system.
+
+        Independent trajectories of one system (replicas, or segments of one run) are
+        analysed separately and pooled here: their per-frame pair counts are stacked
+        (this run's first) and every estimate, block error and jackknife estimate is
+        recomputed as if one trajectory held all frames (the blocks then span the runs).
+
+        Parameters
+        ----------
+        others : sequence of KirkwoodBuff
+            Finished analyses with the same species counts, bins, range and options.
+
+        Returns
+        -------
+        KirkwoodBuff
+            ``self``, its results replaced by the pooled ones.
+
+        Raises
+        ------
+        ParameterError
+            A run that is not finished or differs in particles, bins, range or options.
+        """
+        runs = [self, *others]
+        key = lambda k: (list(map(self._n_particles, k._groups)), k.nbins, float(k._rmax), k.pairs,  # noqa: E731
+                         k.method, k.correction, k.normalisation, tuple(k._fit_range), k._by)
+        for k in runs:
+            if not hasattr(k, "_frame_volumes_raw"):
+                raise ParameterError("pool() needs finished KirkwoodBuff runs: call run() first")
+            if key(k) != key(self):
+                raise ParameterError("pool() takes runs of the same system and options (particles, bins, "
+                                     "rmax, method, correction, fit range)")
+        self.results.frame_counts = np.concatenate([k._frame_counts_raw for k in runs], axis=0)
+        self.results.frame_volumes = np.concatenate([k._frame_volumes_raw for k in runs])
+        own = (self._frame_counts_raw, self._frame_volumes_raw)
+        self._conclude()
+        # pooling again starts from this run's own frames
+        self._frame_counts_raw, self._frame_volumes_raw = own
+        self.n_frames = len(self.results.frame_volumes)
+        return self
+
     def _conclude(self):
         fc = self.results.frame_counts
         fv = self.results.frame_volumes
+        self._frame_counts_raw, self._frame_volumes_raw = fc, np.array(fv, dtype=np.float64)
         nf = len(fv)
         n = len(self._groups)
         N = np.array([self._n_particles(g) for g in self._groups])
@@ -560,12 +605,20 @@ class KirkwoodBuff(CheckedFrames, AnalysisBase):
         blocks = [b for b in np.array_split(np.arange(nf), nb) if len(b)]
         keys = ("G_inf_extrapolation", "G_inf_u2", "G_inf_running")
         errs = {k: np.full((n, n), np.nan) for k in keys}
+        jack = np.full((max(len(blocks), 1), n, n), np.nan)
         if len(blocks) >= 2:
             per = [self._estimate((fc[b].sum(axis=0), len(b)), float(np.mean(fv[b])))
                    for b in blocks]
             for k in keys:
                 vals = np.array([p[k] for p in per])
                 errs[k] = vals.std(axis=0, ddof=1) / np.sqrt(len(blocks))
+            # leave-one-block-out estimates of the chosen G_inf: a function of the whole
+            # matrix (S(0), Gamma) gets its error with the G covariance kept (jackknife)
+            total = fc.sum(axis=0)
+            for q, b in enumerate(blocks):
+                rest = np.setdiff1d(np.arange(nf), b)
+                jack[q] = self._estimate((total - fc[b].sum(axis=0), len(rest)),
+                                         float(np.mean(fv[rest])))["G_inf_" + self.method]
         else:
             warnings.warn("fewer than two frame blocks: KBI error bars are NaN")
         rel_dv = float(np.std(fv) / volume) if nf > 1 else 0.0
@@ -593,6 +646,7 @@ class KirkwoodBuff(CheckedFrames, AnalysisBase):
             r[k + "_err"] = errs[k]
         r.G_inf = est["G_inf_" + self.method]
         r.G_inf_err = errs["G_inf_" + self.method]
+        r.G_inf_jackknife = jack
         # MDAnalysis works in Å: hand every length-carrying result over in the user's unit
         u = self.units
         for key, power in RESULT_LENGTH_POWERS.items():

@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import ParameterError
 from .thermo import binary
 
-__all__ = ["number_fluctuations", "s0_one_species", "bhatia_thornton", "s0_from_kbi"]
+__all__ = ["number_fluctuations", "s0_one_species", "bhatia_thornton", "s0_from_kbi", "jackknife_error"]
 
 
 def number_fluctuations(G, densities):
@@ -126,14 +126,50 @@ def bhatia_thornton(G, densities):
             "delta": float(rho * (v1 - v2))}
 
 
+def jackknife_error(values):
+    r"""Jackknife standard error from leave-one-block-out estimates :math:`\theta_{(b)}`.
+
+    .. math:: \sigma^2 = \frac{n_b - 1}{n_b}\sum_b (\theta_{(b)} - \bar\theta)^2
+
+    Parameters
+    ----------
+    values : (n_b, ...) array_like
+        One estimate per left-out block (any unit; the error has the same).
+
+    Returns
+    -------
+    numpy.ndarray or float
+        NaN where fewer than two finite estimates exist.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    nb = v.shape[0]
+    if nb < 2 or not np.all(np.isfinite(v)):
+        return np.full(v.shape[1:], np.nan) if v.ndim > 1 else float("nan")
+    err = np.sqrt((nb - 1.0) / nb * ((v - v.mean(axis=0)) ** 2).sum(axis=0))
+    return float(err) if v.ndim == 1 else err
+
+
+def _jackknife(results, fn):
+    """Jackknife error of ``fn(G)`` over ``results.G_inf_jackknife`` (NaN when absent)."""
+    if "G_inf_jackknife" not in results:
+        return float("nan")
+    c = np.asarray(results.densities, dtype=np.float64)
+    return jackknife_error([fn(np.asarray(Gj, dtype=np.float64), c) for Gj in results.G_inf_jackknife])
+
+
 def s0_from_kbi(results):
     r"""Structure factors from :class:`~multiscale.analysis.KirkwoodBuff` results.
 
     One species: ``S0`` = :math:`1 + \rho G^\infty` and ``S0_err``.  Two
     species: the :func:`bhatia_thornton` dict, with ``S0`` =
-    :math:`S_{NN}(0)` and ``S0_err`` from the block errors of G (treated as
-    independent).  Both also give ``units`` (the length unit of
-    ``kT_kappa_T`` when present).
+    :math:`S_{NN}(0)`.  The errors ``S0_err`` (and ``gamma_err``) are jackknife
+    errors over the frame blocks of the structure factor (and Gamma) itself,
+    which keeps the covariance of the G_ij (``results.G_inf_jackknife``);
+    ``S0_err_independent`` (and ``gamma_err_independent``) propagate the block
+    errors of G as if independent (an overestimate of S_NN's error: the G_ij
+    fluctuate together).  Without jackknife estimates the independent ones are
+    used.  Both also give ``units`` (the length unit of ``kT_kappa_T`` when present)
+    and ``error_method``.
 
     Raises
     ------
@@ -146,7 +182,10 @@ def s0_from_kbi(results):
     lu = results["length_unit"] if "length_unit" in results else "A"
     if len(c) == 1:
         s0, err = s0_one_species(G[0, 0], c[0], Ge[0, 0])
-        return {"S0": s0, "S0_err": err, "kT_kappa_T": s0 / c[0],
+        jk = _jackknife(results, lambda g, cc: s0_one_species(g[0, 0], cc[0])[0])
+        ok = np.isfinite(jk)
+        return {"S0": s0, "S0_err": float(jk) if ok else err, "S0_err_independent": err,
+                "kT_kappa_T": s0 / c[0], "error_method": "jackknife" if ok else "block",
                 "units": {"S0": "1", "kT_kappa_T": f"{lu}^3"}}
     if len(c) != 2:
         raise ParameterError(f"structure factors are implemented for one or two species, "
@@ -157,9 +196,19 @@ def s0_from_kbi(results):
     # dS_NN/dG_ij = rho x_i x_j (G_12 appears twice)
     w = rho * np.outer(x, x)
     out["S0"] = out["S_NN"]
-    out["S0_err"] = float(np.sqrt(w[0, 0] ** 2 * Ge[0, 0] ** 2 + w[1, 1] ** 2 * Ge[1, 1] ** 2
-                                  + (2 * w[0, 1]) ** 2 * Ge[0, 1] ** 2))
-    out["units"] = {k: "1" for k in ("S0", "S_NN", "S_cc", "S_Nc", "gamma", "rho_kT_kappa_T",
-                                     "delta", "x1")}
+    indep = float(np.sqrt(w[0, 0] ** 2 * Ge[0, 0] ** 2 + w[1, 1] ** 2 * Ge[1, 1] ** 2
+                          + (2 * w[0, 1]) ** 2 * Ge[0, 1] ** 2))
+    from .mutual import gamma_error
+
+    g_indep = gamma_error(G, Ge, c)
+    jk_s = _jackknife(results, lambda g, cc: float(number_fluctuations(g, cc).sum()))
+    jk_g = _jackknife(results, lambda g, cc: float(binary(g[0, 0], g[1, 1], g[0, 1], cc[0], cc[1])["gamma"]))
+    ok = bool(np.isfinite(jk_s) and np.isfinite(jk_g))
+    out["S0_err"] = float(jk_s) if ok else indep
+    out["gamma_err"] = float(jk_g) if ok else g_indep
+    out["S0_err_independent"], out["gamma_err_independent"] = indep, g_indep
+    out["error_method"] = "jackknife" if ok else "block"
+    out["units"] = {k: "1" for k in ("S0", "S0_err", "S_NN", "S_cc", "S_Nc", "gamma", "gamma_err",
+                                     "rho_kT_kappa_T", "delta", "x1")}
     out["units"]["kT_kappa_T"] = f"{lu}^3"
     return out

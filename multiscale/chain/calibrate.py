@@ -9,17 +9,25 @@ the molecular input.  The unknowns are solved in the variables the theory makes 
 * :math:`\Delta a = a_{12} - a_{ii}` against :math:`\chi = (1-\Gamma)/(2x_1x_2)`
   (Groot-Warren slope 0.286 at :math:`\rho = 3`).
 
-The measured S(0) and Gamma of one DPD run scatter by about 10 % from seed to seed on the
-default box (1500 beads, 300 tau; measured, docs/chain.md), as much as the tolerances, so a
-secant through the last two iterates follows the noise (tried: it walked Delta a from 0.9 to
-2.4 kT/rc).  The update is therefore a stochastic-approximation Newton step: every iterate
-*i* gives a root estimate :math:`x_i + (y_t - y_i)/s` with the theory slope *s*, and the next
-parameters are the mean of all root estimates so far (the noise averages out as
-:math:`1/\sqrt{k}`; a measured slope would need a spread of parameters much wider than the
-noise).  A step is limited to a factor 2 in :math:`a_{ii}` and 1.5 kT/rc in :math:`\Delta a`.
-The loop stops at the first iterate with :math:`|S_\mathrm{DPD}/S_\mathrm{target} - 1| \le`
-``tol_s0`` and :math:`|\Gamma_\mathrm{DPD}/\Gamma_\mathrm{target} - 1| \le` ``tol_gamma``,
-or after ``max_iterations`` (then the closest iterate is kept and ``converged`` is False).
+Each iterate samples its parameters in *segments*: independent boxes (new seed, same
+parameters), each analysed on its own and pooled with the earlier segments of the iterate
+(:meth:`~multiscale.analysis.KirkwoodBuff.pool`), whose S(0) and Gamma carry jackknife
+errors over frame blocks (covariance of the G_ij kept; checked against the seed-to-seed
+scatter, docs/chain.md).  After each segment the stopping rule reads the pooled values:
+
+* a central value outside its tolerance -> the iterate fails and the parameters move
+  (a noisy step is still a step towards the root);
+* both inside with margin, :math:`|m| + z\sigma \le` tol (``confidence`` *z*) -> accepted;
+* inside but within *z* sigma of a tolerance -> one more segment, up to ``max_segments``
+  (then the central values decide, and the iterate is accepted as ``marginal``).
+
+The step is Newton's in the theory-linear variables from the current iterate, with the
+theory slope, or the secant through the last two iterates when that secant is resolved
+by the error bars (its relative error below 30 %) and within a factor 3 of the theory.
+A step is limited to a factor 2 in :math:`a_{ii}` and 1.5 kT/rc in :math:`\Delta a`.
+The loop ends at the first accepted iterate, after ``max_iterations`` iterates, or when
+``max_total_segments`` boxes have run (then the closest iterate is kept and ``converged``
+is False).
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ from multiscale.frameworks.dpd_mixture import DPDBox, run_box
 from multiscale.chain.mapping import EOS_ALPHA, chi_slope
 from multiscale.chain.measure import measure
 
-__all__ = ["calibrate", "misfit"]
+__all__ = ["calibrate", "misfit", "verdict", "newton_step"]
 
 _S0_FLOOR = 1e-4   # a noisy S(0) <= 0 is read as this (very incompressible) for the update
 
@@ -43,13 +51,53 @@ def misfit(m: dict, s0_target: float, gamma_target: float | None) -> dict:
     return out
 
 
-def _root_estimate(hist, target, slope):
-    """Mean over iterates of the Newton root estimates x_i + (target - y_i) / slope."""
-    return sum(x + (target - y) / slope for x, y in hist) / len(hist)
+def verdict(mis: dict, err: dict, tol: dict, confidence: float = 1.5) -> str:
+    """``'fail'``, ``'pass'`` or ``'more'`` (sample more) from relative misfits and their errors.
+
+    Parameters
+    ----------
+    mis, err, tol : dict
+        Relative misfit, its relative standard error and the tolerance per quantity
+        (keys ``'s0'`` and optionally ``'gamma'``).
+    confidence : float
+        Margin *z*: a pass needs :math:`|m| + z\sigma \le` tol for every quantity.
+    """
+    keys = list(mis)
+    if any(abs(mis[k]) > tol[k] for k in keys):
+        return "fail"
+    if all(abs(mis[k]) + confidence * err[k] <= tol[k] for k in keys):
+        return "pass"
+    return "more"
+
+
+def newton_step(hist, target, theory_slope, resolved=0.3, spread=3.0):
+    """Next x from the history [(x, y, sigma_y), ...] of one variable.
+
+    Newton from the last point with the secant slope through the last two points when the
+    secant is resolved (its relative error below ``resolved``) and within a factor
+    ``spread`` of ``theory_slope``; with ``theory_slope`` otherwise.
+
+    Returns
+    -------
+    (float, float)
+        The next x and the slope used.
+    """
+    x, y, _ = hist[-1]
+    slope = theory_slope
+    if len(hist) >= 2:
+        x0, y0, e0 = hist[-2]
+        _, _, e1 = hist[-1]
+        if x != x0:
+            sec = (y - y0) / (x - x0)
+            sec_err = (e0 ** 2 + e1 ** 2) ** 0.5 / abs(x - x0)
+            if sec != 0 and sec_err < resolved * abs(sec) and 1.0 / spread < sec / theory_slope < spread:
+                slope = sec
+    return x + (target - y) / slope, slope
 
 
 def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float = 0.10, max_iterations: int = 4,
-              workdir=None, progress=None, log=print, kbi_step=None) -> dict:
+              workdir=None, progress=None, log=print, kbi_step=None, max_segments: int = 4, confidence: float = 1.5,
+              max_total_segments: int = 10) -> dict:
     """Iterate DPD runs until S(0) and Gamma match.
 
     Parameters
@@ -58,23 +106,31 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
         First guess from :func:`multiscale.chain.mapping.dpd_parameters` (``a_ii``, ``delta_a``,
         ``s0_target``, ``gamma_target``, ``x1`` for a binary, ``density``, ``gamma``).
     box : DPDBox
-        Box template (size, times, seed); its ``a`` is replaced at each iterate.
+        Box template of one segment (size, times, seed); its ``a`` and ``seed`` are replaced.
     tol_s0, tol_gamma : float
         Relative tolerances on S(0) and Gamma.
     max_iterations : int
+        Parameter sets tried.
     workdir : path, optional
-        Parent directory of the iterates' run directories.
+        Parent directory of the segments' run directories (``iterate_k/segment_j``).
     progress : callable, optional
         ``progress(k)`` after each iterate (a stage bar).
     kbi_step : int, optional
         Analyse every ``kbi_step``-th frame in the KB integrals (the MSD uses every frame).
+    max_segments : int
+        Independent boxes pooled at most per iterate.
+    confidence : float
+        Margin *z* of the stopping rule (:func:`verdict`), in standard errors.
+    max_total_segments : int
+        Boxes run at most over all iterates.
 
     Returns
     -------
     dict
-        ``iterations`` (list of {a_ii, delta_a, a, s0, s0_err, gamma, gamma_err, misfit, wall_time}),
-        ``best`` (index), ``converged``, ``params`` (the accepted a matrix etc.), ``run`` (the
-        accepted :class:`~multiscale.frameworks.dpd_mixture.BoxRun`) and ``measured`` (its measure dict).
+        ``iterations`` (list of {a_ii, delta_a, a, s0, s0_err, gamma, gamma_err, misfit, verdict,
+        n_segments, seeds, t_sampled, wall_time_lammps, ...}), ``best`` (index), ``converged``,
+        ``params`` (the accepted a matrix etc.), ``run`` (the accepted iterate's first
+        :class:`~multiscale.frameworks.dpd_mixture.BoxRun`) and ``measured`` (its pooled measure dict).
     """
     from pathlib import Path
 
@@ -86,42 +142,62 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
     a, da = float(params["a_ii"]), float(params.get("delta_a", 0.0))
     hist_a, hist_da, iters, runs = [], [], [], []
     chi_t = (1.0 - g_t) / (2 * x1 * (1 - x1)) if binary else None
+    tol = {"s0": tol_s0, "gamma": tol_gamma}
     converged = False
+    total = 0
     for k in range(int(max_iterations)):
         amat = [[a, a + da], [a + da, a]] if binary else [[a]]
-        b = replace(box, a=amat, x=list(box.x), seed=int(box.seed) + 17 * k)
-        wd = Path(workdir) / f"iterate_{k}" if workdir is not None else None
-        run = run_box(b, workdir=wd)
-        groups = [run.universe.select_atoms(f"type {t + 1}") for t in range(len(b.x))]
-        m = measure(groups, names=[f"dpd{t + 1}" for t in range(len(b.x))], by="atoms", diffusion=False,
-                    step=kbi_step)
-        mis = misfit(m, s0_t, g_t)
+        pool, seeds, walls, first_run = [], [], [], None
+        for j in range(int(max_segments)):
+            seed = int(box.seed) + 17 * k + 1009 * j
+            b = replace(box, a=amat, x=list(box.x), seed=seed)
+            wd = Path(workdir) / f"iterate_{k}" / f"segment_{j}" if workdir is not None else None
+            run = run_box(b, workdir=wd)
+            total += 1
+            first_run = first_run or run
+            seeds.append(seed)
+            walls.append(run.wall_time)
+            groups = [run.universe.select_atoms(f"type {t + 1}") for t in range(len(b.x))]
+            m = measure(groups, names=[f"dpd{t + 1}" for t in range(len(b.x))], by="atoms", diffusion=False,
+                        step=kbi_step, pool=pool)
+            mis = misfit(m, s0_t, g_t)
+            err = {"s0": m["s0_err"] / s0_t}
+            if binary:
+                err["gamma"] = m["gamma_err"] / g_t
+            v = verdict(mis, err, {q: tol[q] for q in mis}, confidence)
+            if log:
+                log(f"  iterate {k}.{j}: a_ii = {a:.4g}, delta_a = {da:.4g}, {len(pool)} box(es) -> "
+                    f"S(0) = {m['s0']:.4g} ± {m['s0_err']:.2g} ({100 * mis['s0']:+.1f} %)"
+                    + (f", Gamma = {m['gamma']:.4g} ± {m['gamma_err']:.2g} ({100 * mis['gamma']:+.1f} %)"
+                       if binary else "") + f": {v}")
+            if v != "more" or total >= max_total_segments:
+                break
+        if v == "more":      # out of segments: the central values (all inside) decide
+            v = "marginal"
         rec = {"iteration": k, "a_ii": a, "delta_a": da, "a": amat, "s0": m["s0"], "s0_err": m["s0_err"],
-               "misfit": mis, "wall_time_lammps": run.wall_time, "temperature": run.temperature,
-               "pressure": run.pressure, "dt": b.step, "seed": b.seed}
+               "s0_err_independent": m["s0_err_independent"], "misfit": mis, "misfit_err": err, "verdict": v,
+               "n_segments": len(pool), "seeds": seeds, "seed": seeds[0], "t_sampled": len(pool) * float(box.t_sample),
+               "n_frames_kbi": m["n_frames"], "wall_time_lammps": float(sum(walls)),
+               "temperature": first_run.temperature, "pressure": first_run.pressure, "dt": b.step}
         if binary:
-            rec.update(gamma=m["gamma"], gamma_err=m["gamma_err"])
+            rec.update(gamma=m["gamma"], gamma_err=m["gamma_err"], gamma_err_independent=m["gamma_err_independent"])
         iters.append(rec)
-        runs.append((run, m))
-        if log:
-            log(f"  iterate {k}: a_ii = {a:.4g}, delta_a = {da:.4g} -> S(0) = {m['s0']:.4g} ± {m['s0_err']:.2g} "
-                f"({100 * mis['s0']:+.1f} %)" + (f", Gamma = {m['gamma']:.4g} ± {m['gamma_err']:.2g} "
-                                                 f"({100 * mis['gamma']:+.1f} %)" if binary else ""))
+        runs.append((first_run, m))
         if progress:
             progress(k)
-        ok = abs(mis["s0"]) <= tol_s0 and (not binary or abs(mis["gamma"]) <= tol_gamma)
-        if ok:
+        if v in ("pass", "marginal"):
             converged = True
             break
-        if k == max_iterations - 1:
+        if k == max_iterations - 1 or total >= max_total_segments:
             break
-        # averaged Newton updates in the theory-linear variables
-        hist_a.append((a, 1.0 / max(m["s0"], _S0_FLOOR)))
-        a_new = _root_estimate(hist_a, 1.0 / s0_t, 2.0 * EOS_ALPHA * rho)
+        # Newton steps in the theory-linear variables (kappa^-1 = 1/S(0) against a_ii, chi against delta_a)
+        s0v = max(m["s0"], _S0_FLOOR)
+        hist_a.append((a, 1.0 / s0v, m["s0_err"] / s0v ** 2))
+        a_new, _ = newton_step(hist_a, 1.0 / s0_t, 2.0 * EOS_ALPHA * rho)
         a = min(max(a_new, 0.5 * a), 2.0 * a) if a > 0 else max(a_new, 0.0)
         if binary:
-            hist_da.append((da, (1.0 - m["gamma"]) / (2 * x1 * (1 - x1))))
-            da_new = _root_estimate(hist_da, chi_t, chi_slope(rho))
+            hist_da.append((da, (1.0 - m["gamma"]) / (2 * x1 * (1 - x1)), m["gamma_err"] / (2 * x1 * (1 - x1))))
+            da_new, _ = newton_step(hist_da, chi_t, chi_slope(rho))
             da = min(max(da_new, da - 1.5), da + 1.5)
     score = [abs(r["misfit"]["s0"]) / tol_s0 + (abs(r["misfit"]["gamma"]) / tol_gamma if binary else 0.0)
              for r in iters]
@@ -132,4 +208,6 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
             "params": {"a": acc["a"], "a_ii": acc["a_ii"], "delta_a": acc["delta_a"], "gamma": float(params["gamma"]),
                        "density": rho, "kT": 1.0, "rc": 1.0, "mass": 1.0, "n_m": params.get("n_m"),
                        "chi_target": chi_t, "dt": acc["dt"]},
-            "tolerances": {"s0": tol_s0, "gamma": tol_gamma if binary else None}}
+            "tolerances": {"s0": tol_s0, "gamma": tol_gamma if binary else None},
+            "stopping_rule": {"confidence": confidence, "max_segments": max_segments,
+                              "max_total_segments": max_total_segments, "segment_t_sample": float(box.t_sample)}}

@@ -27,7 +27,12 @@ def add_subcommands(sub) -> None:
     p.add_argument("--friction", type=float, default=4.5, help="DPD gamma (m/tau, default 4.5)")
     p.add_argument("--dpd-beads", dest="n_beads", type=int, default=1500, help="beads in the DPD box (default 1500)")
     p.add_argument("--dpd-time", dest="t_sample", type=float, default=300.0,
-                   help="sampled time per DPD iterate (tau, default 300)")
+                   help="sampled time per DPD box (a segment of an iterate; tau, default 300)")
+    p.add_argument("--dpd-segments", dest="max_segments", type=int, default=4,
+                   help="independent boxes pooled at most per iterate until S(0) and Gamma are decided (default 4)")
+    p.add_argument("--confidence", type=float, default=1.5,
+                   help="margin of the stopping rule in standard errors: accept when |misfit| + z sigma <= tol "
+                        "(default 1.5)")
     p.add_argument("--dpd-frame", dest="t_frame", type=float, default=1.0,
                    help="time between DPD frames (tau; the KB integrals use one frame per 2 tau)")
     p.add_argument("--max-iterations", dest="max_iterations", type=int, default=4)
@@ -57,7 +62,8 @@ def _cmd_chain(args) -> int:
     o = ChainOptions(n_m=args.n_m, map_time=args.map_time, by=args.by, friction=args.friction,
                      n_beads=args.n_beads, t_sample=args.t_sample, t_frame=args.t_frame, max_iterations=args.max_iterations,
                      nu_real=args.nu_real, particle_mass_amu=args.particle_mass_amu,
-                     sph_framework=args.sph_framework, mixture=args.mixture, seed=args.seed)
+                     sph_framework=args.sph_framework, mixture=args.mixture, seed=args.seed,
+                     max_segments=args.max_segments, confidence=args.confidence)
     log = (lambda s: print(s, file=sys.stderr)) if args.json else print
     res = run_chain(args.topology, args.trajectory, args.select, names=names, options=o, out=args.out,
                     progress=sys.stderr.isatty(), log=log, force=args.force)

@@ -7,8 +7,10 @@ sides of each comparison come from the same code: :class:`~multiscale.analysis.K
 Bhatia-Thornton S_NN(0) for two), kT kappa_T, and for two species Gamma and the
 partial molar volumes; :func:`~multiscale.analysis.diffusion.self_diffusion` gives each
 species' D from the MSD (data-chosen window, error bar from particle subsets);
-Darken and Gamma give D_Fick (:func:`~multiscale.analysis.mutual.gamma_error`,
-:func:`~multiscale.analysis.mutual.fick_error`).
+Darken and Gamma give D_Fick (:func:`~multiscale.analysis.mutual.fick_error`).  The
+errors of S(0) and Gamma are jackknife errors over frame blocks
+(:func:`~multiscale.analysis.structure_factor.jackknife_error`), which keep the covariance
+of the G_ij; ``*_err_independent`` are the older first-order ones (G errors independent).
 
 Units: the trajectory's own (nm and ps for GROMACS files; for a DPD dump MDAnalysis'
 nominal Å and ps, which are rc and tau), named in ``units``; D also in m²/s for
@@ -25,7 +27,7 @@ __all__ = ["measure", "add_diffusion"]
 
 
 def measure(groups, names=None, by="atoms", diffusion=True, kbi_options=None, start=None, stop=None,
-            step=None, verbose=False) -> dict:
+            step=None, verbose=False, pool=None) -> dict:
     """S(0), Gamma, partial molar volumes, D_self, Darken and D_Fick of one or two species.
 
     Parameters
@@ -39,6 +41,11 @@ def measure(groups, names=None, by="atoms", diffusion=True, kbi_options=None, st
         Also measure the self-diffusion coefficients (the slow part).
     kbi_options : dict, optional
         Passed to :class:`~multiscale.analysis.KirkwoodBuff`.
+    pool : list of KirkwoodBuff, optional
+        Finished analyses of other independent trajectories of the same system: the S(0),
+        Gamma and their errors are those of all their frames and these
+        (:meth:`~multiscale.analysis.KirkwoodBuff.pool`); this run's analysis is appended to
+        the list (a caller keeps the list to pool the next trajectory).
 
     Returns
     -------
@@ -56,7 +63,6 @@ def measure(groups, names=None, by="atoms", diffusion=True, kbi_options=None, st
         No periodic box, more than two species, or a trajectory too short for a diffusion slope.
     """
     from multiscale.analysis import KirkwoodBuff
-    from multiscale.analysis.mutual import gamma_error
     from multiscale.analysis.structure_factor import s0_from_kbi
 
     groups = list(groups)
@@ -69,20 +75,26 @@ def measure(groups, names=None, by="atoms", diffusion=True, kbi_options=None, st
     names = list(names) if names else [f"s{k}" for k in range(len(groups))]
     kb = KirkwoodBuff(groups, names=names, by=by, **(kbi_options or {})).run(
         start=start, stop=stop, step=step, verbose=verbose)
+    if pool is not None:
+        if pool:
+            kb.pool(pool)
+        pool.append(kb)
     r = kb.results
     sf = s0_from_kbi(r)
     c = np.asarray(r.densities, dtype=float)
     x = c / c.sum()
     lu = r.length_unit
     out = {"species": names, "counts": [int(v) for v in r.counts], "x": x.tolist(), "density": float(c.sum()),
-           "s0": float(sf["S0"]), "s0_err": float(sf["S0_err"]), "kT_kappa_T": float(sf["kT_kappa_T"]),
+           "s0": float(sf["S0"]), "s0_err": float(sf["S0_err"]),
+           "s0_err_independent": float(sf["S0_err_independent"]), "error_method": sf["error_method"], "kT_kappa_T": float(sf["kT_kappa_T"]),
            "G_inf": np.asarray(r.G_inf).tolist(), "G_inf_err": np.asarray(r.G_inf_err).tolist(),
            "n_frames": int(kb.n_frames),
            "rdf": {"r": np.asarray(r.r), "g": np.asarray(r.rdf)},
            "kbi_running": {"R": np.asarray(r.R), "G": np.asarray(r.running_kbi)}}
     units = {"density": f"{lu}^-3", "s0": "1", "s0_err": "1", "kT_kappa_T": f"{lu}^3", "G_inf": f"{lu}^3"}
     if len(groups) == 2:
-        out.update(gamma=float(sf["gamma"]), gamma_err=gamma_error(r.G_inf, r.G_inf_err, c),
+        out.update(gamma=float(sf["gamma"]), gamma_err=float(sf["gamma_err"]),
+                   gamma_err_independent=float(sf["gamma_err_independent"]),
                    S_cc=float(sf["S_cc"]), delta=float(sf["delta"]))
         from multiscale.analysis.thermo import binary
 

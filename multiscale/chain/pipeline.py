@@ -54,7 +54,7 @@ class ChainOptions:
     def __init__(self, n_m=1.0, map_time="diffusion", by="residues", density=3.0, friction=4.5, n_beads=1500,
                  t_sample=300.0, t_frame=1.0, tol_s0=0.05, tol_gamma=0.10, max_iterations=4, nu_real=1.0e-6,
                  particle_mass_amu=72.0, temperature=300.0, sph_framework=None, mixture=False, seed=1,
-                 dpd_replicas=1):
+                 dpd_replicas=1, max_segments=4, confidence=1.5, max_total_segments=10):
         if map_time not in ("diffusion", "viscosity"):
             raise ParameterError(f"--map-time {map_time!r}: use diffusion or viscosity")
         if by not in ("atoms", "residues"):
@@ -64,6 +64,11 @@ class ChainOptions:
                         ("--dpd-frame", t_frame)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ParameterError(f"{name} must be a positive number, got {v!r}")
+        for name, v in (("--dpd-segments", max_segments), ("--max-iterations", max_iterations)):
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                raise ParameterError(f"{name} must be a positive integer, got {v!r}")
+        if not (isinstance(confidence, (int, float)) and math.isfinite(confidence) and confidence >= 0):
+            raise ParameterError(f"--confidence must be a number >= 0, got {confidence!r}")
         if int(n_beads) < 500:
             raise ParameterError(f"--dpd-beads {n_beads}: use at least 500 beads (half-box KB integrals)")
         self.__dict__.update(n_m=float(n_m), map_time=map_time, by=by, density=float(density),
@@ -72,7 +77,8 @@ class ChainOptions:
                              tol_s0=float(tol_s0), tol_gamma=float(tol_gamma), max_iterations=int(max_iterations),
                              nu_real=float(nu_real), particle_mass_amu=float(particle_mass_amu),
                              temperature=float(temperature), sph_framework=sph_framework or _default_framework(), mixture=bool(mixture),
-                             seed=int(seed), dpd_replicas=int(dpd_replicas))
+                             seed=int(seed), dpd_replicas=int(dpd_replicas), max_segments=int(max_segments),
+                             confidence=float(confidence), max_total_segments=int(max_total_segments))
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -85,9 +91,10 @@ def plan_text(topology, trajectory, selections, o: ChainOptions) -> str:
              f"  1 input: KirkwoodBuff -> S(0){', Gamma, partial molar volumes' if two else ''}; MSD -> D_self"
              f"{'; Darken x Gamma -> D_Fick' if two else ''}",
              f"  2 DPD: a_ii from S(0) at N_m = {o.n_m:g}{', a_12 from chi(Gamma)' if two else ''}; "
-             f"{o.n_beads} beads, rho = {o.density:g}, {o.t_sample:g} tau sampled every {o.t_frame:g} tau per iterate, up to "
-             f"{o.max_iterations} iterates until S(0) within {100 * o.tol_s0:g} %"
-             f"{f' and Gamma within {100 * o.tol_gamma:g} %' if two else ''}; time map by {o.map_time}",
+             f"{o.n_beads} beads, rho = {o.density:g}, boxes of {o.t_sample:g} tau sampled every {o.t_frame:g} tau, "
+             f"up to {o.max_segments} pooled per iterate and {o.max_iterations} iterates until S(0) within "
+             f"{100 * o.tol_s0:g} %{f' and Gamma within {100 * o.tol_gamma:g} %' if two else ''} "
+             f"by {o.confidence:g} standard errors; time map by {o.map_time}",
              f"  3 DPD viscometer (Lees-Edwards, {o.dpd_replicas} replica) -> nu in rc^2/tau and m^2/s",
              f"  4 SPH ({o.sph_framework}) encoding of that nu, read back in the SPH viscometer"]
     return "\n".join(lines)
@@ -180,7 +187,8 @@ def _dpd_and_sph(md, groups, names, o, first, box, base, rc_user, rc_m, m_per, s
     bar = _stage_bar(o.max_iterations, "DPD iterates", progress)
     cal = calibrate(first, box, tol_s0=o.tol_s0, tol_gamma=o.tol_gamma, max_iterations=o.max_iterations,
                     workdir=base, progress=(lambda k: bar.update(1)) if bar else None, log=log,
-                    kbi_step=max(1, int(round(2.0 / o.t_frame))))
+                    kbi_step=max(1, int(round(2.0 / o.t_frame))), max_segments=o.max_segments,
+                    confidence=o.confidence, max_total_segments=o.max_total_segments)
     if bar:
         bar.close()
     run = cal["run"]
