@@ -156,7 +156,7 @@ def test_repulsive_dpd_fluid_s0_near_groot_warren(tmp_path):
 
 
 # ------------------------------------------------------------------ the full chain
-@pytest.mark.long   # ~10 min, and its S(0) target is met by one seed in two (docs/chain.md): not a CI test
+@pytest.mark.long   # ~5-15 min on 2 shared cores (docs/chain.md): not a CI test
 def test_full_chain_on_the_martini_mixture(tmp_path, capsys):
     from multiscale.cli import main
 
@@ -183,29 +183,40 @@ def test_stopping_rule():
     from multiscale.chain.calibrate import verdict
 
     tol = {"s0": 0.05, "gamma": 0.10}
-    # a central value outside its tolerance fails whatever its error bar
-    assert verdict({"s0": 0.06, "gamma": 0.0}, {"s0": 0.10, "gamma": 0.01}, tol) == "fail"
-    # inside by more than 1.5 sigma: pass; inside but within 1.5 sigma of the edge: sample more
+    # inside by more than 1.5 sigma: pass
     assert verdict({"s0": 0.02, "gamma": -0.03}, {"s0": 0.015, "gamma": 0.04}, tol) == "pass"
+    # inside but within 1.5 sigma of the edge, or outside by less than 1.5 sigma: sample more
     assert verdict({"s0": 0.02, "gamma": -0.03}, {"s0": 0.025, "gamma": 0.04}, tol) == "more"
+    assert verdict({"s0": 0.06, "gamma": 0.0}, {"s0": 0.02, "gamma": 0.01}, tol) == "more"
+    # outside by more than 1.5 sigma: fail
+    assert verdict({"s0": 0.09, "gamma": 0.0}, {"s0": 0.02, "gamma": 0.01}, tol) == "fail"
     assert verdict({"s0": -0.04}, {"s0": 0.001}, {"s0": 0.05}) == "pass"
 
 
-def test_newton_step_uses_a_resolved_secant_and_the_theory_slope_otherwise():
-    from multiscale.chain.calibrate import newton_step
+def test_root_estimate_fits_resolved_iterates_and_averages_noisy_ones():
+    from multiscale.chain.calibrate import root_estimate
 
     y = lambda x: 2.0 + 0.5 * x          # true slope 0.5; the "theory" says 0.606
-    # one point: the theory slope, which misses the root by the slope error
-    x1, s1 = newton_step([(40.0, y(40.0), 0.1)], y(48.0), 0.606)
+    # one point: the theory slope's Newton root, which misses by the slope error
+    x1, s1 = root_estimate([(40.0, y(40.0), 0.1)], y(48.0), 0.606)
     assert s1 == 0.606 and x1 == pytest.approx(40.0 + 4.0 / 0.606)
-    # two points resolved by their errors: the secant lands on the root of a linear response
-    x2, s2 = newton_step([(40.0, y(40.0), 0.1), (x1, y(x1), 0.1)], y(48.0), 0.606)
+    # points resolved by their errors: the fit lands on the root of a linear response
+    x2, s2 = root_estimate([(40.0, y(40.0), 0.1), (x1, y(x1), 0.1), (50.0, y(50.0), 0.2)], y(48.0), 0.606)
     assert s2 == pytest.approx(0.5) and x2 == pytest.approx(48.0)
-    # two points closer than their noise: the theory slope again
-    x3, s3 = newton_step([(40.0, y(40.0), 2.0), (41.0, y(41.0), 2.0)], y(48.0), 0.606)
-    assert s3 == 0.606
-    # a secant of the wrong sign (noise) is never used
-    _, s4 = newton_step([(40.0, 30.0, 0.01), (44.0, 20.0, 0.01)], 25.0, 0.606)
+    # points closer than their noise: the weighted mean of the Newton estimates (theory slope),
+    # which beats the last point's estimate alone on average over noise realisations
+    rng = np.random.default_rng(3)
+    xs = (48.0, 45.0, 50.0, 47.0, 49.0, 46.0)
+    mean_err, last_err = [], []
+    for _ in range(200):
+        hist = [(x, y(x) + rng.normal(0, 3.0), 3.0) for x in xs]
+        r, s = root_estimate(hist, y(48.0), 0.5)
+        assert s == 0.5
+        mean_err.append(abs(r - 48.0))
+        last_err.append(abs(hist[-1][0] + (y(48.0) - hist[-1][1]) / 0.5 - 48.0))
+    assert np.mean(mean_err) < 0.6 * np.mean(last_err)
+    # a fitted slope of the wrong sign (noise) is never used
+    _, s4 = root_estimate([(40.0, 30.0, 0.01), (44.0, 20.0, 0.01)], 25.0, 0.606)
     assert s4 == 0.606
 
 
@@ -225,3 +236,19 @@ def test_calibration_pools_segments_until_decided(tmp_path):
     if it["verdict"] == "pass":
         assert abs(it["misfit"]["s0"]) + 1.5 * it["misfit_err"]["s0"] <= 0.05
     assert it["s0_err"] > 0
+
+
+@pytest.mark.long   # ~5-10 min
+def test_one_species_chain_on_the_martini_water(tmp_path, capsys):
+    """Acceptance 2 on a real one-species Martini fluid (data/martini_water): DPD S(0) within 5 %."""
+    from multiscale.cli import main
+
+    gro, xtc = ROOT / "data" / "martini_water.gro", ROOT / "data" / "martini_water.xtc"
+    assert main(["chain", str(gro), str(xtc), "--select", "name W", "--json", "--out", str(tmp_path / "w")]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["converged"]
+    assert abs(r["s0_dpd"] / r["s0_input"] - 1) <= 0.05
+    # the input's S(0) against its own NPT volume fluctuations (second method, data/martini_water.json)
+    info = json.loads((ROOT / "data" / "martini_water.json").read_text())
+    assert abs(r["s0_input"] / info["rho_kT_kappa_T"] - 1) < 0.25
+    assert abs(r["nu_sph"] / r["nu_dpd_si"] - 1) <= 0.05

@@ -5,7 +5,7 @@ viscosity to SPH (:func:`multiscale.chain.pipeline.run_chain`, the same as ``mul
 Usage::
 
     python workflows/three_scales.py                      # the shipped mixture (W + P1), diffusion time map
-    python workflows/three_scales.py --one-species        # W alone (the one-species stand-in)
+    python workflows/three_scales.py --one-species        # the one-species Martini water (data/martini_water)
     python workflows/three_scales.py --map-time viscosity --out /tmp/three_scales
 
 Writes the stage files (``md_input.h5`` -> ``dpd_calibration.h5`` -> ``dpd_viscometer.h5`` ->
@@ -45,9 +45,12 @@ def report_markdown(r: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("topology", nargs="?", default=str(ROOT / "data" / "martini_mixture.gro"))
-    ap.add_argument("trajectory", nargs="?", default=str(ROOT / "data" / "martini_mixture.xtc"))
-    ap.add_argument("--one-species", action="store_true", help="W only (a one-species stand-in)")
+    ap.add_argument("topology", nargs="?", default=None,
+                    help="default data/martini_mixture.gro (data/martini_water.gro with --one-species)")
+    ap.add_argument("trajectory", nargs="?", default=None)
+    ap.add_argument("--one-species", action="store_true",
+                    help="a one-species fluid: the W beads of the trajectory (default the Martini water)")
+    ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n-m", type=float, default=1.0)
     ap.add_argument("--map-time", choices=("diffusion", "viscosity"), default="diffusion")
     ap.add_argument("--out", default="three_scales_out")
@@ -59,8 +62,12 @@ def main(argv=None) -> int:
     from multiscale.chain.pipeline import ChainOptions, run_chain
     from multiscale.results import write_text_atomic
 
+    stem = "martini_water" if a.one_species else "martini_mixture"
+    top = a.topology or str(ROOT / "data" / f"{stem}.gro")
+    traj = a.trajectory or str(ROOT / "data" / f"{stem}.xtc")
     sel, names = (["name W"], ["W"]) if a.one_species else (["name W", "name P1"], ["W", "P1"])
-    res = run_chain(a.topology, a.trajectory, sel, names=names, options=ChainOptions(n_m=a.n_m, map_time=a.map_time),
+    res = run_chain(top, traj, sel, names=names,
+                    options=ChainOptions(n_m=a.n_m, map_time=a.map_time, seed=a.seed, mixture=not a.one_species),
                     out=a.out, progress=sys.stderr.isatty(), force=a.force)
     text = report_markdown(public(res))
     write_text_atomic(Path(a.out) / "report.md", text)

@@ -13,17 +13,20 @@ Each iterate samples its parameters in *segments*: independent boxes (new seed, 
 parameters), each analysed on its own and pooled with the earlier segments of the iterate
 (:meth:`~multiscale.analysis.KirkwoodBuff.pool`), whose S(0) and Gamma carry jackknife
 errors over frame blocks (covariance of the G_ij kept; checked against the seed-to-seed
-scatter, docs/chain.md).  After each segment the stopping rule reads the pooled values:
+scatter, docs/chain.md).  After each segment the stopping rule reads the pooled values (``confidence`` *z*):
 
-* a central value outside its tolerance -> the iterate fails and the parameters move
-  (a noisy step is still a step towards the root);
-* both inside with margin, :math:`|m| + z\sigma \le` tol (``confidence`` *z*) -> accepted;
-* inside but within *z* sigma of a tolerance -> one more segment, up to ``max_segments``
-  (then the central values decide, and the iterate is accepted as ``marginal``).
+* both inside their tolerances with margin, :math:`|m| + z\sigma \le` tol -> accepted;
+* one outside with margin, :math:`|m| - z\sigma >` tol -> the iterate fails and the
+  parameters move;
+* otherwise one more segment, up to ``max_segments``; then the central values decide
+  (all inside: accepted as ``marginal``; else the parameters move).
 
-The step is Newton's in the theory-linear variables from the current iterate, with the
-theory slope, or the secant through the last two iterates when that secant is resolved
-by the error bars (its relative error below 30 %) and within a factor 3 of the theory.
+The move goes to the root estimated from *every* iterate so far, each weighted by its
+pooled error (:func:`root_estimate`): a weighted straight-line fit in the theory-linear
+variables when its slope is resolved, else the weighted mean of the Newton root
+estimates with the theory slope.  One 300 tau box's S(0) scatters by about 5 % (the
+tolerance) at 1500 beads, so a step from one box alone follows the noise (measured:
+a Newton step from the last iterate walked a_ii 48 -> 39 -> 43 -> 47).
 A step is limited to a factor 2 in :math:`a_{ii}` and 1.5 kT/rc in :math:`\Delta a`.
 The loop ends at the first accepted iterate, after ``max_iterations`` iterates, or when
 ``max_total_segments`` boxes have run (then the closest iterate is kept and ``converged``
@@ -34,11 +37,13 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from multiscale.frameworks.dpd_mixture import DPDBox, run_box
 from multiscale.chain.mapping import EOS_ALPHA, chi_slope
 from multiscale.chain.measure import measure
 
-__all__ = ["calibrate", "misfit", "verdict", "newton_step"]
+__all__ = ["calibrate", "misfit", "verdict", "root_estimate"]
 
 _S0_FLOOR = 1e-4   # a noisy S(0) <= 0 is read as this (very incompressible) for the update
 
@@ -52,7 +57,7 @@ def misfit(m: dict, s0_target: float, gamma_target: float | None) -> dict:
 
 
 def verdict(mis: dict, err: dict, tol: dict, confidence: float = 1.5) -> str:
-    """``'fail'``, ``'pass'`` or ``'more'`` (sample more) from relative misfits and their errors.
+    """``'pass'``, ``'fail'`` or ``'more'`` (sample more) from relative misfits and their errors.
 
     Parameters
     ----------
@@ -60,39 +65,40 @@ def verdict(mis: dict, err: dict, tol: dict, confidence: float = 1.5) -> str:
         Relative misfit, its relative standard error and the tolerance per quantity
         (keys ``'s0'`` and optionally ``'gamma'``).
     confidence : float
-        Margin *z*: a pass needs :math:`|m| + z\sigma \le` tol for every quantity.
+        Margin *z* in standard errors: a pass needs :math:`|m| + z\sigma \le` tol for every
+        quantity, a fail :math:`|m| - z\sigma >` tol for one of them.
     """
     keys = list(mis)
-    if any(abs(mis[k]) > tol[k] for k in keys):
-        return "fail"
     if all(abs(mis[k]) + confidence * err[k] <= tol[k] for k in keys):
         return "pass"
+    if any(abs(mis[k]) - confidence * err[k] > tol[k] for k in keys):
+        return "fail"
     return "more"
 
 
-def newton_step(hist, target, theory_slope, resolved=0.3, spread=3.0):
-    """Next x from the history [(x, y, sigma_y), ...] of one variable.
+def root_estimate(hist, target, theory_slope, resolved=0.3, spread=3.0):
+    """Where y(x) = target, from every iterate [(x, y, sigma_y), ...] of one variable.
 
-    Newton from the last point with the secant slope through the last two points when the
-    secant is resolved (its relative error below ``resolved``) and within a factor
-    ``spread`` of ``theory_slope``; with ``theory_slope`` otherwise.
+    A weighted (1/sigma²) straight-line fit through all iterates when its slope is resolved
+    (relative error below ``resolved``) and within a factor ``spread`` of ``theory_slope``;
+    otherwise the weighted mean of the Newton root estimates x_i + (target - y_i)/theory_slope
+    (the noise of every iterate averages out instead of steering the next step).
 
     Returns
     -------
     (float, float)
-        The next x and the slope used.
+        The root estimate and the slope used.
     """
-    x, y, _ = hist[-1]
-    slope = theory_slope
-    if len(hist) >= 2:
-        x0, y0, e0 = hist[-2]
-        _, _, e1 = hist[-1]
-        if x != x0:
-            sec = (y - y0) / (x - x0)
-            sec_err = (e0 ** 2 + e1 ** 2) ** 0.5 / abs(x - x0)
-            if sec != 0 and sec_err < resolved * abs(sec) and 1.0 / spread < sec / theory_slope < spread:
-                slope = sec
-    return x + (target - y) / slope, slope
+    x, y, e = (np.array([h[k] for h in hist], dtype=float) for k in range(3))
+    w = 1.0 / np.maximum(e, 1e-12) ** 2
+    if len(hist) >= 2 and np.ptp(x) > 0:
+        xm, ym = np.average(x, weights=w), np.average(y, weights=w)
+        sxx = float(np.sum(w * (x - xm) ** 2))
+        slope = float(np.sum(w * (x - xm) * (y - ym)) / sxx)
+        slope_err = 1.0 / np.sqrt(sxx)
+        if slope != 0 and slope_err < resolved * abs(slope) and 1.0 / spread < slope / theory_slope < spread:
+            return float(xm + (target - ym) / slope), slope
+    return float(np.average(x + (target - y) / theory_slope, weights=w)), theory_slope
 
 
 def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float = 0.10, max_iterations: int = 4,
@@ -172,8 +178,8 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
                        if binary else "") + f": {v}")
             if v != "more" or total >= max_total_segments:
                 break
-        if v == "more":      # out of segments: the central values (all inside) decide
-            v = "marginal"
+        if v == "more":      # out of boxes: the central values decide
+            v = "marginal" if all(abs(mis[q]) <= tol[q] for q in mis) else "fail"
         rec = {"iteration": k, "a_ii": a, "delta_a": da, "a": amat, "s0": m["s0"], "s0_err": m["s0_err"],
                "s0_err_independent": m["s0_err_independent"], "misfit": mis, "misfit_err": err, "verdict": v,
                "n_segments": len(pool), "seeds": seeds, "seed": seeds[0], "t_sampled": len(pool) * float(box.t_sample),
@@ -193,11 +199,11 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
         # Newton steps in the theory-linear variables (kappa^-1 = 1/S(0) against a_ii, chi against delta_a)
         s0v = max(m["s0"], _S0_FLOOR)
         hist_a.append((a, 1.0 / s0v, m["s0_err"] / s0v ** 2))
-        a_new, _ = newton_step(hist_a, 1.0 / s0_t, 2.0 * EOS_ALPHA * rho)
+        a_new, _ = root_estimate(hist_a, 1.0 / s0_t, 2.0 * EOS_ALPHA * rho)
         a = min(max(a_new, 0.5 * a), 2.0 * a) if a > 0 else max(a_new, 0.0)
         if binary:
             hist_da.append((da, (1.0 - m["gamma"]) / (2 * x1 * (1 - x1)), m["gamma_err"] / (2 * x1 * (1 - x1))))
-            da_new, _ = newton_step(hist_da, chi_t, chi_slope(rho))
+            da_new, _ = root_estimate(hist_da, chi_t, chi_slope(rho))
             da = min(max(da_new, da - 1.5), da + 1.5)
     score = [abs(r["misfit"]["s0"]) / tol_s0 + (abs(r["misfit"]["gamma"]) / tol_gamma if binary else 0.0)
              for r in iters]
