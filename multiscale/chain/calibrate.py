@@ -16,14 +16,14 @@ errors over frame blocks (covariance of the G_ij kept; checked against the seed-
 scatter, docs/chain.md).  After each segment the stopping rule reads the pooled values (``confidence`` *z*):
 
 * both inside their tolerances with margin, :math:`|m| + z\sigma \le` tol -> accepted;
-* one outside with margin, :math:`|m| - z\sigma >` tol -> the iterate fails and the
-  parameters move;
+* one outside with margin, :math:`|m| - z\sigma >` tol, with at least ``min_segments``
+  boxes pooled -> the iterate fails and the parameters move;
 * otherwise one more segment, up to ``max_segments``; then the central values decide
   (all inside: accepted as ``marginal``; else the parameters move).
 
 The move goes to the root estimated from *every* iterate so far, each weighted by its
 pooled error (:func:`root_estimate`): a weighted straight-line fit in the theory-linear
-variables when its slope is resolved, else the weighted mean of the Newton root
+variables when its slope is resolved to 15 %, else the weighted mean of the Newton root
 estimates with the theory slope.  One 300 tau box's S(0) scatters by about 5 % (the
 tolerance) at 1500 beads, so a step from one box alone follows the noise (measured:
 a Newton step from the last iterate walked a_ii 48 -> 39 -> 43 -> 47).
@@ -76,7 +76,7 @@ def verdict(mis: dict, err: dict, tol: dict, confidence: float = 1.5) -> str:
     return "more"
 
 
-def root_estimate(hist, target, theory_slope, resolved=0.3, spread=3.0):
+def root_estimate(hist, target, theory_slope, resolved=0.15, spread=3.0):
     """Where y(x) = target, from every iterate [(x, y, sigma_y), ...] of one variable.
 
     A weighted (1/sigma²) straight-line fit through all iterates when its slope is resolved
@@ -103,7 +103,7 @@ def root_estimate(hist, target, theory_slope, resolved=0.3, spread=3.0):
 
 def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float = 0.10, max_iterations: int = 4,
               workdir=None, progress=None, log=print, kbi_step=None, max_segments: int = 4, confidence: float = 1.5,
-              max_total_segments: int = 10) -> dict:
+              max_total_segments: int = 10, min_segments: int = 2) -> dict:
     """Iterate DPD runs until S(0) and Gamma match.
 
     Parameters
@@ -129,6 +129,8 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
         Margin *z* of the stopping rule (:func:`verdict`), in standard errors.
     max_total_segments : int
         Boxes run at most over all iterates.
+    min_segments : int
+        Boxes pooled at least before an iterate may fail (a pass may come earlier).
 
     Returns
     -------
@@ -171,6 +173,8 @@ def calibrate(params: dict, box: DPDBox, tol_s0: float = 0.05, tol_gamma: float 
             if binary:
                 err["gamma"] = m["gamma_err"] / g_t
             v = verdict(mis, err, {q: tol[q] for q in mis}, confidence)
+            if v == "fail" and len(pool) < min_segments:
+                v = "more"       # one outlying box must not move the parameters alone
             if log:
                 log(f"  iterate {k}.{j}: a_ii = {a:.4g}, delta_a = {da:.4g}, {len(pool)} box(es) -> "
                     f"S(0) = {m['s0']:.4g} ± {m['s0_err']:.2g} ({100 * mis['s0']:+.1f} %)"
