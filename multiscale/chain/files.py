@@ -20,7 +20,7 @@ __all__ = ["write_stages", "public"]
 
 def public(res: dict) -> dict:
     """The JSON-ready part of a chain result (no private ``_stages``)."""
-    from multiscale.analysis.io import jsonable
+    from multiscale.jsonio import jsonable
 
     return jsonable({k: v for k, v in res.items() if not k.startswith("_")})
 
