@@ -93,6 +93,12 @@ def test_cli_mixture_flag_with_one_species(capsys, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("flag,value", [("--dpd-segments", "0"), ("--confidence", "-1"), ("--confidence", "nan")])
+def test_cli_bad_stopping_rule(capsys, flag, value):
+    rc, err = _cli(["chain", str(GRO), str(XTC), "--select", "name W", flag, value], capsys)
+    assert rc == 2 and flag in err and len(err.strip().splitlines()) == 1
+
+
 def test_cli_no_box(capsys, tmp_path):
     import MDAnalysis as mda
 
