@@ -9,9 +9,10 @@ Maxwell–Stefan diffusivity and
 .. math:: D_\mathrm{Fick} = \Gamma\,(x_2 D_1 + x_1 D_2)
 
 (:func:`.thermo.mutual_diffusion`).  Darken neglects velocity
-cross-correlations; the error bars propagate the KBI block errors (as
-independent) into :math:`\Gamma` and the D error bars into
-:math:`D_\mathrm{Fick}` to first order.
+cross-correlations; the error bar of :math:`\Gamma` is the jackknife error over
+frame blocks (:func:`.structure_factor.s0_from_kbi`, the covariance of the G_ij
+kept; :func:`gamma_error` propagates the block errors as if independent), and
+the D error bars enter :math:`D_\mathrm{Fick}` to first order.
 
 Units: lengths and times of the analysis (nm and ps for GROMACS files), D
 also in m²/s (``*_si``).
@@ -110,7 +111,9 @@ def mutual_diffusion(groups, names=None, by="residues", start=None, stop=None, s
     D = [s["D"] for s in sd]
     De = [s["D_err"] for s in sd]
     md = _fick(G, c, D)
-    g_err = gamma_error(G, Ge, c)
+    from .structure_factor import s0_from_kbi
+
+    g_err = float(s0_from_kbi(r)["gamma_err"])   # jackknife (G covariance kept); gamma_error if absent
     f_err = fick_error(md["gamma"], g_err, md["x1"], D[0], De[0], D[1], De[1])
     si = sd[0]["D_si"] / sd[0]["D"] if sd[0]["D"] else float("nan")
     lu, tu = r.length_unit, sd[0]["time_unit"]
