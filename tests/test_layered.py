@@ -111,6 +111,7 @@ def test_interface_fit_recovers_a_known_piecewise_profile():
     (["--lower", "dpd:water", "--upper", "sph:density=abc,viscosity=1e-6"], "numbers"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--split", "0.05"], "split"),
     (["--lower", "sph:water", "--upper", "sph:oil"], "thermal"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--replicas", "0"], "--replicas"),
 ])
 def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     rc = main(["viscometer", "layered", *argv, "--out", str(tmp_path / "out"), "--quiet"])
@@ -125,6 +126,40 @@ def test_layer_spec_inline_fluid():
     assert enc.fluid.kinematic_viscosity == 5e-6 and enc.framework == "sph"
     with pytest.raises(InputError):
         parse_layer("sph", "--upper")
+
+
+# ------------------------------------------------------------- replicas
+def test_replicas_are_consecutive_seeds_and_the_plan_counts_them():
+    lo, up = _layers()
+    one = build_setup(lo, up, preset_name="quick", seed=3)
+    four = build_setup(lo, up, preset_name="quick", seed=3, replicas=4)
+    assert one.seeds == [3] and four.seeds == [3, 4, 5, 6]
+    assert four.info["replicas"] == 4
+    assert four.plan.steps == 4 * one.plan.steps          # each replica thermalises and shears again
+    # another seed is another DPD random stream, the same cell otherwise
+    a, b = four.scene_for(3).render(), four.scene_for(4).render()
+    assert a != b and a.count("\n") == b.count("\n")
+    for bad in (0, -1, 2.5, True, "2"):
+        with pytest.raises(ParameterError, match="replicas"):
+            build_setup(lo, up, preset_name="quick", replicas=bad)
+
+
+@pytest.mark.slow
+def test_two_smoke_replicas_are_averaged_and_counted(tmp_path, capsys):
+    """Two short start-ups: the JSON says 2, each replica's nu and transient RMS are reported, the average is
+    their mean (the run is too short for physics: only the bookkeeping is checked)."""
+    lo, up = _layers()
+    res = LayeredViscometer(lo, up, preset="smoke", replicas=2, workdir=tmp_path / "w").run()
+    d = res.as_dict()
+    assert d["replicas"] == 2 and len(d["nu_replicas"]) == 2
+    L = res.layered
+    assert len(L["transient_rms_replicas"]) == 2
+    assert len(L["interface_velocity_replicas"]) == 2
+    assert L["interface_velocity_stderr"] == pytest.approx(
+        abs(np.diff(L["interface_velocity_replicas"])[0]) / 2, rel=1e-9)   # std(ddof=1)/sqrt(2) of two values
+    # the average of two noisy start-ups is nearer the exact curves than the worse of them
+    assert L["transient_rms"] < max(L["transient_rms_replicas"])
+    assert (tmp_path / "w" / "replica_1" / "profile.dat").exists()
 
 
 # ------------------------------------------------------------- plain lmp

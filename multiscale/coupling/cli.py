@@ -2,7 +2,7 @@
 
 ``FLUID`` is a name from ``forcefields/fluids.toml`` or an inline
 ``density=RHO,viscosity=NU`` (kg/m^3, m^2/s).  The viscometer's usual
-``--preset``, ``--seed``, ``--np``, ``--dt``, ``--duration``,
+``--preset``, ``--seed``, ``--replicas``, ``--np``, ``--dt``, ``--duration``,
 ``--max-wall-time``, ``--out``, ``--export`` and ``--json`` apply.
 """
 
@@ -65,7 +65,7 @@ def run_layered(args) -> int:
     lower, upper = parse_layer(args.lower, "--lower"), parse_layer(args.upper, "--upper")
     visc = LayeredViscometer(lower, upper, split=args.split, preset=args.preset, seed=args.seed, np=args.np,
                              duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
-                             progress=not args.json and not args.quiet)
+                             replicas=getattr(args, "replicas", None), progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck
 
     if export_deck(visc, args):
@@ -77,7 +77,8 @@ def run_layered(args) -> int:
         print_json(res.as_dict())
         return 0
     L = res.layered
-    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {res.n_particles} particles, "
+    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {res.replicas} replica(s) x "
+          f"{res.n_particles} particles, "
           f"{res.n_steps} steps of dt = {res.dt:.3g} s ({res.plan['limiting']}), {res.wall_time:.1f} s")
     print(f"  nu_fit = {res.nu_fit:.4g} ± {res.nu_fit_stderr:.2g} m^2/s (lower target {res.nu_target:.4g}), "
           f"nu_half = {res.nu_half:.4g}, transient RMS vs exact = {L.get('transient_rms', float('nan')):.3g} U0")

@@ -194,7 +194,7 @@ def _region(enc, cell: Cell, options: dict) -> Region:
 
 
 def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duration=None, dt=None, np=1,
-                max_wall_time=None, frames=None, coupling=None, region_options=None):
+                max_wall_time=None, frames=None, coupling=None, region_options=None, replicas=None):
     """The viscometer :class:`~multiscale.viscometer.Setup` of a two-region layered cell (SI units).
 
     Parameters
@@ -207,10 +207,16 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
         Cross-term choices (``cross_a``, ``cross_gamma``, ``hertz``), overriding the preset.
     region_options : dict, optional
         ``{"lower": {...}, "upper": {...}}`` passed to each framework's ``region``.
+    replicas : int, optional
+        Independent start-ups (seeds ``seed``, ``seed + 1``, ...: re-thermalised, re-sheared) whose profiles are
+        averaged; default the preset's ``replicas``.
     """
     from multiscale.viscometer import Setup
 
     pr = preset(preset_name)
+    n_rep = replicas if replicas is not None else pr.get("replicas", 1)
+    if not (isinstance(n_rep, int) and not isinstance(n_rep, bool) and n_rep >= 1):
+        raise ParameterError(f"--replicas must be a positive integer, got {n_rep!r}")
     coup = {**pr["coupling"], **(coupling or {})}
     lay = layout(float(pr["gap"]), int(pr["resolution"]), split, float(pr["length_ratio"]))
     h, N, J, Lx, d = lay.spacing, lay.rows, lay.interface_row, lay.length, lay.gap
@@ -250,8 +256,8 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     c_sound = max(r.info.get("c0", 0.0) for r in (lo, up)) or 1.0
     t_eq = max(t_eq, float(pr["equilibration_acoustic_times"]) * d / c_sound)
 
-    def steps_for(step):
-        return int(math.ceil(t_eq / step)) + n_frames * max(1, int(math.ceil(run_time / step / n_frames)))
+    def steps_for(step):   # every replica thermalises and shears again
+        return n_rep * (int(math.ceil(t_eq / step)) + n_frames * max(1, int(math.ceil(run_time / step / n_frames))))
 
     n_particles = lo.n_particles + up.n_particles + 2 * lay.nx
     # the scene runs at the pace of its slower method (per particle-step)
@@ -371,7 +377,7 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     info = {"name": "layered", "mach": U0 / c_sound, "preset": preset_name, "tolerance": 0.05,
             "spacing": h, "nx": lay.nx, "rows": N + 1, "interface_row": J, "y_interface": lay.y_interface,
             "d1": lay.d1, "d2": lay.d2, "length": Lx, "n_equilibrate": n_eq, "frame_every": nfreq,
-            "pressure": pressure, "coupling": coup, "split": split,
+            "pressure": pressure, "coupling": coup, "split": split, "replicas": n_rep,
             "regions": {k: {"framework": encs[k].framework, "origin": r.origin, "density": r.density, "nu": r.nu,
                             "pressure": r.pressure, "kT": r.kT, "scales": r.scales, "params_si": r.info,
                             "rows": list(geo[k]["rows"]), "type": r.type}
@@ -381,6 +387,7 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
             "kT": thermal.kT if thermal else None, "rc": thermal.interface["dissipative"]["rc"] if thermal else None}
     return Setup(scene_for=scene_for, plan=pl, gap=d, wall_speed=U0, y_moving=d, solution=solution,
                  profile_file="profile.dat", u_column="vx", density_column="density/mass",
-                 time_offset=0.5 * (nwin - 1) * step, step0=0, limits=limits, n_particles=n_particles, seeds=[int(seed)],
+                 time_offset=0.5 * (nwin - 1) * step, step0=0, limits=limits, n_particles=n_particles,
+                 seeds=[int(seed) + k for k in range(n_rep)],
                  nu_expected=lo.nu, time_unit="s", length_unit="m", viscosity_unit="m^2/s", mach=U0 / c_sound,
                  tolerance=0.05, name="layered", info=info)

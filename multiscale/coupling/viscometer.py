@@ -103,6 +103,12 @@ def _read_windows(path: Path) -> np.ndarray:
     return np.loadtxt(path, comments="#", ndmin=2)
 
 
+def _replica_mean(blocks: list[np.ndarray], skip: int, n: int) -> np.ndarray:
+    """Mean profile over replicas of ``fix ave/time`` vector blocks, each without its first 1/*skip* windows."""
+    prof = [b[len(b) // skip:].mean(axis=0)[:n] for b in blocks if len(b)]
+    return np.mean(prof, axis=0) if prof else np.full(n, np.nan)
+
+
 def _read_vector(path: Path) -> np.ndarray:
     """``fix ave/time ... mode vector`` output: (windows, rows) of the first value column."""
     if not path.exists():
@@ -135,6 +141,10 @@ class LayeredViscometer(Viscometer):
         Interface cross terms (``cross_a``, ``cross_gamma``, ``hertz``), overriding the preset.
     region_options : dict, optional
         ``{"lower": {...}, "upper": {...}}`` options of each framework's ``region``.
+    replicas : int, optional
+        Independent start-ups (seeds ``seed``, ``seed + 1``, ...), each re-thermalised and re-sheared; the
+        profiles, steady estimators, temperatures and heat flow are averaged over them and their spread is the
+        error bar (default: the preset's ``replicas``).
     seed, np, duration, dt, max_wall_time, workdir, progress, frames
         As for :class:`~multiscale.viscometer.Viscometer`; ``duration`` is in steady times of the exact solution.
     """
@@ -142,7 +152,7 @@ class LayeredViscometer(Viscometer):
     def __init__(self, lower: EncodedFluid, upper: EncodedFluid, *, split: float = 0.5, preset: str = "quick",
                  seed: int = 1, np: int = 1, duration: float | None = None, dt: float | None = None,
                  max_wall_time: float | None = None, workdir=None, progress: bool = False, coupling: dict | None = None,
-                 region_options: dict | None = None, frames: int | None = None):
+                 region_options: dict | None = None, frames: int | None = None, replicas: int | None = None):
         from multiscale.coupling.layered import build_setup
 
         for name, enc in (("lower", lower), ("upper", upper)):
@@ -164,7 +174,7 @@ class LayeredViscometer(Viscometer):
         self._reversal, self._temperatures, self._stress = [], [], []
         self.setup = build_setup(lower, upper, split=split, preset_name=preset, seed=seed, duration=duration, dt=dt,
                                  np=self.np, max_wall_time=max_wall_time, frames=frames, coupling=coupling,
-                                 region_options=region_options)
+                                 region_options=region_options, replicas=replicas)
         self.tolerance = float(self.setup.info.get("tolerance", 0.05))
 
     def run(self, out: str | os.PathLike | None = None, plot: bool = True, force: bool = True) -> LayeredResult:
@@ -179,7 +189,8 @@ class LayeredViscometer(Viscometer):
         self.workdir = base
         try:
             res = super().run(out=None, plot=False)
-            result = self._layered(res, base / "replica_0")
+            rundirs = [base / f"replica_{k}" for k in range(len(self.setup.seeds)) if (base / f"replica_{k}").exists()]
+            result = self._layered(res, rundirs)
         finally:
             self.workdir = keep
             if keep is None:
@@ -189,7 +200,37 @@ class LayeredViscometer(Viscometer):
         return result
 
     # ------------------------------------------------------------ estimates
-    def _layered(self, res: ViscometerResult, rundir: Path) -> LayeredResult:
+    @staticmethod
+    def _window_profile(rundir: Path, n_frames: int, rows: np.ndarray, h: float):
+        """The every-step-averaged profile (frames x bins, in the order of *rows*), or None."""
+        from multiscale.lammps_files import read_ave_chunk
+
+        win = rundir / "profile_window.dat"
+        if not win.exists():
+            return None
+        raw = read_ave_chunk(win)
+        if len(raw["steps"]) < n_frames:
+            return None
+        cols = raw["columns"]
+        rows_w = np.rint(raw["data"][0, :, cols.index("Coord1")] / h).astype(int)
+        order = [int(np.flatnonzero(rows_w == r)[0]) for r in rows]
+        return raw["data"][:n_frames, :, cols.index("vx")][:, order]
+
+    @staticmethod
+    def _composition(rundir: Path, h: float, length: float):
+        """Lower-region particles per bin over the second half of the shear, or None."""
+        from multiscale.lammps_files import read_ave_chunk
+
+        comp = rundir / "composition.dat"
+        if not comp.exists():
+            return None
+        raw = read_ave_chunk(comp)
+        if not len(raw["steps"]):
+            return None
+        n_lower = raw["data"][len(raw["steps"]) // 2:, :, raw["columns"].index("density/number")].mean(axis=0)
+        return n_lower * h * length     # 2D number density x bin area = particles per bin
+
+    def _layered(self, res: ViscometerResult, rundirs: list[Path]) -> LayeredResult:
         st = self.setup
         info = st.info
         ex = info["exact"]
@@ -217,18 +258,10 @@ class LayeredViscometer(Viscometer):
                 notes.append(f"the run ended at {res.t[-1]:.3g} s before the exact steady time "
                              f"{model.steady_time:.3g} s: interface estimates from the last 20 % of the profiles")
             u_s = res.u_star[steady].mean(axis=0) * U0
-            win = rundir / "profile_window.dat"
-            if win.exists():   # the same frames averaged over every step: less thermal noise in the steady part
-                from multiscale.lammps_files import read_ave_chunk
-
-                raw = read_ave_chunk(win)
-                if len(raw["steps"]) >= len(res.t):
-                    cols = raw["columns"]
-                    yw = raw["data"][0, :, cols.index("Coord1")]
-                    uw = raw["data"][:len(res.t), :, cols.index("vx")]
-                    rows_w = np.rint(yw / h).astype(int)
-                    order = [int(np.flatnonzero(rows_w == r)[0]) for r in rows]
-                    u_s = uw[steady][:, order].mean(axis=0)
+            # the same frames averaged over every step (less thermal noise in the steady part), per replica
+            windows = [w for w in (self._window_profile(r, len(res.t), rows, h) for r in rundirs) if w is not None]
+            if len(windows) == len(rundirs):
+                u_s = np.mean([w[steady].mean(axis=0) for w in windows], axis=0)
             lower_bins = (rows >= 1) & (rows <= J - 2)
             upper_bins = (rows >= J + 1) & (rows <= info["rows"] - 2)
             try:
@@ -240,32 +273,40 @@ class LayeredViscometer(Viscometer):
                 # wall slips from each layer's own line (the base estimator assumes one line across the gap)
                 res.slip_bottom = f.lower.value + f.lower.slope * (0.0 - yi)
                 res.slip_top = 1.0 - (f.upper.value + f.upper.slope * (d - yi))
+                if len(windows) > 1:   # independent start-ups: their spread is the honest error bar
+                    per = [interface_fit(y, w[steady].mean(axis=0), yi, d, U0, lower_bins=lower_bins,
+                                         upper_bins=upper_bins) for w in windows]
+                    for key, vals in (("interface_velocity", [p.interface_velocity for p in per]),
+                                      ("interface_slip", [p.interface_slip for p in per]),
+                                      ("slope_lower", [p.lower.slope * d for p in per]),
+                                      ("slope_upper", [p.upper.slope * d for p in per])):
+                        out[f"{key}_replicas"] = [float(v) for v in vals]
+                        out[f"{key}_stderr"] = float(np.std(vals, ddof=1) / math.sqrt(len(vals)))
             except ParameterError as exc:
                 notes.append(f"interface fit: {exc}")
             out["u_steady"] = u_s / U0
-        comp = rundir / "composition.dat"
-        if comp.exists():
-            from multiscale.lammps_files import read_ave_chunk
+            if len(rundirs) > 1:   # each start-up alone against the exact curves: the noise the average removes
+                from multiscale.viscometer.estimate import read_segments
 
-            raw = read_ave_chunk(comp)
-            if len(raw["steps"]):
-                cols = raw["columns"]
-                n_lower = raw["data"][len(raw["steps"]) // 2:, :, cols.index("density/number")].mean(axis=0)
-                per_bin = n_lower * h * info["length"]     # 2D number density x bin area = particles per bin
-                above = per_bin[J:].sum()
-                out["lower_particles_per_bin"] = per_bin
-                out["interface_mixing"] = float(above / max(per_bin[:J].sum() + above, 1e-300))
+                per = [read_segments(r, st)[0] for r in rundirs]
+                out["transient_rms_replicas"] = [transient_rms(fr["u"][:len(res.t)] / U0, u_exact) for fr in per
+                                                 if len(fr["t"]) >= len(res.t)]
+        comps = [self._composition(r, h, info["length"]) for r in rundirs]
+        comps = [c for c in comps if c is not None]
+        if comps:
+            per_bin = np.mean(comps, axis=0)
+            above = per_bin[J:].sum()
+            out["lower_particles_per_bin"] = per_bin
+            out["interface_mixing"] = float(above / max(per_bin[:J].sum() + above, 1e-300))
         kT = info.get("kT")
         rc = info.get("rc")
         if kT:
             T_ref = kT / KB
-            t_rest = _read_vector(rundir / "temperature_rest.dat")
-            t_shear = _read_vector(rundir / "temperature_shear.dat")
             y_bins = np.arange(info["rows"]) * h   # chunk k is row k (bins in y order, unsorted)
             far = np.abs(y_bins - yi) > 3.0 * rc
             lower_rows = np.arange(info["rows"]) < J
-            prof_rest = t_rest[len(t_rest) // 2:].mean(axis=0) / T_ref if len(t_rest) else np.full(info["rows"], np.nan)
-            prof_shear = t_shear[len(t_shear) // 10:].mean(axis=0) / T_ref if len(t_shear) else np.full(info["rows"], np.nan)
+            prof_rest = _replica_mean([_read_vector(r / "temperature_rest.dat") for r in rundirs], 2, info["rows"]) / T_ref
+            prof_shear = _replica_mean([_read_vector(r / "temperature_shear.dat") for r in rundirs], 10, info["rows"]) / T_ref
             out["temperature_profile_rest"] = np.asarray(prof_rest[:info["rows"]], float)
             out["temperature_profile_shear"] = np.asarray(prof_shear[:info["rows"]], float)
             out["temperature_y"] = y_bins
@@ -282,18 +323,19 @@ class LayeredViscometer(Viscometer):
                                                                            mask & ~far)[0]
             out["temperature_reference_K"] = T_ref
             out["temperature_far_from_interface_rc"] = 3.0
-            heat_rest = _read_windows(rundir / "heat_rest.dat")
-            heat_shear = _read_windows(rundir / "heat_shear.dat")
-            if heat_rest.shape[1] >= 4 and len(heat_rest):
-                q = heat_rest[len(heat_rest) // 2:, 3]
+            heat_rest = [_read_windows(r / "heat_rest.dat") for r in rundirs]
+            heat_shear = [_read_windows(r / "heat_shear.dat") for r in rundirs]
+            q = np.concatenate([hr[len(hr) // 2:, 3] for hr in heat_rest if hr.shape[1] >= 4 and len(hr)] or [[]])
+            if len(q):
                 out["heat_flow"] = float(np.mean(q))
                 out["heat_flow_stderr"] = float(np.std(q, ddof=1) / math.sqrt(len(q))) if len(q) > 1 else float("nan")
                 out["heat_flow_per_length"] = out["heat_flow"] / info["length"]
                 tau = info["regions"][info["thermal"]]["scales"]["time_unit_s"]
                 n_face = info["nx"]
                 out["heat_flow_per_interface_bead_kT_per_tau"] = out["heat_flow"] / (n_face * kT / tau)
-            if heat_shear.shape[1] >= 4 and len(heat_shear):
-                out["heat_flow_shear_total"] = float(np.mean(heat_shear[len(heat_shear) // 10:, 3]))
+            qs = np.concatenate([hs[len(hs) // 10:, 3] for hs in heat_shear if hs.shape[1] >= 4 and len(hs)] or [[]])
+            if len(qs):
+                out["heat_flow_shear_total"] = float(np.mean(qs))
         fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(ViscometerResult)}
         fields.update(framework="layered",
                       fluid={"lower": self.lower.fluid.as_dict() if self.lower.fluid else None,
