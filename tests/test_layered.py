@@ -212,26 +212,56 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
 ACCEPTANCE = "issue 13 acceptance; measured shortfall in docs/coupling.md"
 
 
-@pytest.mark.long
-@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
-def test_acceptance_same_fluid_one_nu_and_small_slip():
+@pytest.fixture(scope="module")
+def same_fluid_reference():
+    """dpd:water below, sph:water above, reference cell, its 8 replicas (~8-20 min)."""
     lo, up = _layers("dpd:water", "sph:water")
-    res = LayeredViscometer(lo, up, preset="reference").run()
-    assert abs(res.nu_fit / res.nu_target - 1) < 0.05
-    assert abs(res.layered["interface_slip"]) < 0.05
+    return LayeredViscometer(lo, up, preset="reference").run()
+
+
+@pytest.fixture(scope="module")
+def two_fluids_reference():
+    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 8 replicas."""
+    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
+    return LayeredViscometer(lo, up, preset="reference").run()
+
+
+@pytest.mark.long
+def test_acceptance_same_fluid_small_interface_slip(same_fluid_reference):
+    res = same_fluid_reference
+    L = res.layered
+    assert res.as_dict()["replicas"] == 8
+    # below 5 % of U0 by more than three standard errors of the replicas (docs/coupling.md: 0.001 +- 0.008)
+    assert abs(L["interface_slip"]) + 3 * L["interface_slip_stderr"] < 0.05
 
 
 @pytest.mark.long
 @pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
-def test_acceptance_two_fluids_interface_and_slopes():
-    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")   # eta ratio 6.05
-    res = LayeredViscometer(lo, up, preset="reference").run()
-    L = res.layered
+def test_acceptance_same_fluid_one_nu(same_fluid_reference):
+    res = same_fluid_reference
+    assert abs(res.nu_fit / res.nu_target - 1) < 0.05
+
+
+@pytest.mark.long
+def test_acceptance_two_fluids_interface_velocity(two_fluids_reference):
+    L = two_fluids_reference.layered
     assert L["slope_ratio_exact"] >= 5
+    # docs/coupling.md: 0.848 +- 0.013 against 0.870 (8 replicas, interface K)
     assert L["interface_velocity"] == pytest.approx(L["interface_velocity_exact"], rel=0.05)
+
+
+@pytest.mark.long
+@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
+def test_acceptance_two_fluids_slopes(two_fluids_reference):
+    L = two_fluids_reference.layered
     assert L["slope_lower"] == pytest.approx(L["slope_lower_exact"], rel=0.05)
     assert L["slope_upper"] == pytest.approx(L["slope_upper_exact"], rel=0.05)
-    assert L["transient_rms"] <= 0.05
+
+
+@pytest.mark.long
+@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
+def test_acceptance_two_fluids_transient_rms(two_fluids_reference):
+    assert two_fluids_reference.layered["transient_rms"] <= 0.05
 
 
 @pytest.mark.slow
