@@ -214,14 +214,14 @@ ACCEPTANCE = "issue 13 acceptance; measured shortfall in docs/coupling.md"
 
 @pytest.fixture(scope="module")
 def same_fluid_reference():
-    """dpd:water below, sph:water above, reference cell, its 8 replicas (~8-20 min)."""
+    """dpd:water below, sph:water above, reference cell, its 16 replicas (~12-20 min on one idle core)."""
     lo, up = _layers("dpd:water", "sph:water")
     return LayeredViscometer(lo, up, preset="reference").run()
 
 
 @pytest.fixture(scope="module")
 def two_fluids_reference():
-    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 8 replicas."""
+    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 16 replicas (~12-20 min)."""
     lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
     return LayeredViscometer(lo, up, preset="reference").run()
 
@@ -230,7 +230,7 @@ def two_fluids_reference():
 def test_acceptance_same_fluid_small_interface_slip(same_fluid_reference):
     res = same_fluid_reference
     L = res.layered
-    assert res.as_dict()["replicas"] == 8
+    assert res.as_dict()["replicas"] == 16
     # below 5 % of U0 by more than three standard errors of the replicas (docs/coupling.md: 0.001 +- 0.008)
     assert abs(L["interface_slip"]) + 3 * L["interface_slip_stderr"] < 0.05
 
@@ -246,7 +246,7 @@ def test_acceptance_same_fluid_one_nu(same_fluid_reference):
 def test_acceptance_two_fluids_interface_velocity(two_fluids_reference):
     L = two_fluids_reference.layered
     assert L["slope_ratio_exact"] >= 5
-    # docs/coupling.md: 0.848 +- 0.013 against 0.870 (8 replicas, interface K)
+    # docs/coupling.md: 0.855 +- 0.010 against 0.870 (16 replicas, interface K)
     assert L["interface_velocity"] == pytest.approx(L["interface_velocity_exact"], rel=0.05)
 
 
@@ -259,9 +259,11 @@ def test_acceptance_two_fluids_slopes(two_fluids_reference):
 
 
 @pytest.mark.long
-@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
 def test_acceptance_two_fluids_transient_rms(two_fluids_reference):
-    assert two_fluids_reference.layered["transient_rms"] <= 0.05
+    L = two_fluids_reference.layered
+    # docs/coupling.md: 0.044 with 16 replicas, each start-up alone 0.137-0.158: the average is what passes
+    assert L["transient_rms"] <= 0.05
+    assert min(L["transient_rms_replicas"]) > 0.05
 
 
 @pytest.mark.slow
