@@ -111,6 +111,7 @@ def test_interface_fit_recovers_a_known_piecewise_profile():
     (["--lower", "dpd:water", "--upper", "sph:density=abc,viscosity=1e-6"], "numbers"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--split", "0.05"], "split"),
     (["--lower", "sph:water", "--upper", "sph:oil"], "thermal"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--replicas", "0"], "--replicas"),
 ])
 def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     rc = main(["viscometer", "layered", *argv, "--out", str(tmp_path / "out"), "--quiet"])
@@ -125,6 +126,40 @@ def test_layer_spec_inline_fluid():
     assert enc.fluid.kinematic_viscosity == 5e-6 and enc.framework == "sph"
     with pytest.raises(InputError):
         parse_layer("sph", "--upper")
+
+
+# ------------------------------------------------------------- replicas
+def test_replicas_are_consecutive_seeds_and_the_plan_counts_them():
+    lo, up = _layers()
+    one = build_setup(lo, up, preset_name="quick", seed=3)
+    four = build_setup(lo, up, preset_name="quick", seed=3, replicas=4)
+    assert one.seeds == [3] and four.seeds == [3, 4, 5, 6]
+    assert four.info["replicas"] == 4
+    assert four.plan.steps == 4 * one.plan.steps          # each replica thermalises and shears again
+    # another seed is another DPD random stream, the same cell otherwise
+    a, b = four.scene_for(3).render(), four.scene_for(4).render()
+    assert a != b and a.count("\n") == b.count("\n")
+    for bad in (0, -1, 2.5, True, "2"):
+        with pytest.raises(ParameterError, match="replicas"):
+            build_setup(lo, up, preset_name="quick", replicas=bad)
+
+
+@pytest.mark.slow
+def test_two_smoke_replicas_are_averaged_and_counted(tmp_path, capsys):
+    """Two short start-ups: the JSON says 2, each replica's nu and transient RMS are reported, the average is
+    their mean (the run is too short for physics: only the bookkeeping is checked)."""
+    lo, up = _layers()
+    res = LayeredViscometer(lo, up, preset="smoke", replicas=2, workdir=tmp_path / "w").run()
+    d = res.as_dict()
+    assert d["replicas"] == 2 and len(d["nu_replicas"]) == 2
+    L = res.layered
+    assert len(L["transient_rms_replicas"]) == 2
+    assert len(L["interface_velocity_replicas"]) == 2
+    assert L["interface_velocity_stderr"] == pytest.approx(
+        abs(np.diff(L["interface_velocity_replicas"])[0]) / 2, rel=1e-9)   # std(ddof=1)/sqrt(2) of two values
+    # the average of two noisy start-ups is nearer the exact curves than the worse of them
+    assert L["transient_rms"] < max(L["transient_rms_replicas"])
+    assert (tmp_path / "w" / "replica_1" / "profile.dat").exists()
 
 
 # ------------------------------------------------------------- plain lmp
@@ -177,26 +212,58 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
 ACCEPTANCE = "issue 13 acceptance; measured shortfall in docs/coupling.md"
 
 
-@pytest.mark.long
-@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
-def test_acceptance_same_fluid_one_nu_and_small_slip():
+@pytest.fixture(scope="module")
+def same_fluid_reference():
+    """dpd:water below, sph:water above, reference cell, its 16 replicas (~12-20 min on one idle core)."""
     lo, up = _layers("dpd:water", "sph:water")
-    res = LayeredViscometer(lo, up, preset="reference").run()
-    assert abs(res.nu_fit / res.nu_target - 1) < 0.05
-    assert abs(res.layered["interface_slip"]) < 0.05
+    return LayeredViscometer(lo, up, preset="reference").run()
+
+
+@pytest.fixture(scope="module")
+def two_fluids_reference():
+    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 16 replicas (~12-20 min)."""
+    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
+    return LayeredViscometer(lo, up, preset="reference").run()
+
+
+@pytest.mark.long
+def test_acceptance_same_fluid_small_interface_slip(same_fluid_reference):
+    res = same_fluid_reference
+    L = res.layered
+    assert res.as_dict()["replicas"] == 16
+    # below 5 % of U0 by more than three standard errors of the replicas (docs/coupling.md: 0.001 +- 0.008)
+    assert abs(L["interface_slip"]) + 3 * L["interface_slip_stderr"] < 0.05
 
 
 @pytest.mark.long
 @pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
-def test_acceptance_two_fluids_interface_and_slopes():
-    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")   # eta ratio 6.05
-    res = LayeredViscometer(lo, up, preset="reference").run()
-    L = res.layered
+def test_acceptance_same_fluid_one_nu(same_fluid_reference):
+    res = same_fluid_reference
+    assert abs(res.nu_fit / res.nu_target - 1) < 0.05
+
+
+@pytest.mark.long
+def test_acceptance_two_fluids_interface_velocity(two_fluids_reference):
+    L = two_fluids_reference.layered
     assert L["slope_ratio_exact"] >= 5
+    # docs/coupling.md: 0.855 +- 0.010 against 0.870 (16 replicas, interface K)
     assert L["interface_velocity"] == pytest.approx(L["interface_velocity_exact"], rel=0.05)
+
+
+@pytest.mark.long
+@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
+def test_acceptance_two_fluids_slopes(two_fluids_reference):
+    L = two_fluids_reference.layered
     assert L["slope_lower"] == pytest.approx(L["slope_lower_exact"], rel=0.05)
     assert L["slope_upper"] == pytest.approx(L["slope_upper_exact"], rel=0.05)
+
+
+@pytest.mark.long
+def test_acceptance_two_fluids_transient_rms(two_fluids_reference):
+    L = two_fluids_reference.layered
+    # docs/coupling.md: 0.044 with 16 replicas, each start-up alone 0.137-0.158: the average is what passes
     assert L["transient_rms"] <= 0.05
+    assert min(L["transient_rms_replicas"]) > 0.05
 
 
 @pytest.mark.slow
