@@ -148,12 +148,15 @@ def discretisation(n: Sequence[float], v: Sequence[float], stderr: Sequence[floa
     x = nmin ** -p1["order"]
     bound = (abs(p1["A"]) + 2.0 * p1["A_err"]) * x / abs(p1["value"])
     if target:
-        off = (f"; v_inf is {p1['value'] / target - 1:+.2%} ± {p1['value_err'] / target:.2%} from the target "
-               "(an offset that does not shrink with N: the model's, not the discretisation's)")
+        dev, dev_err = p1["value"] / target - 1, p1["value_err"] / target
+        off = (f"; v_inf is {dev:+.2%} ± {dev_err:.2%} from the target"
+               + (" (an offset that does not shrink with N: the model's, not the discretisation's)"
+                  if abs(dev) > 2 * dev_err else " (consistent with it)"))
+    why = (f"the rungs scatter by {scatter:.2%} about the fit, more than their stated errors of {rel_err:.2%}"
+           if scatter > rel_err else f"the rungs' stated errors ({rel_err:.2%}) are as large as the term")
     out.update(value=p1["value"], value_err=p1["value_err"], bound=bound,
                statement=(f"no discretisation error resolved over N = {nmin:g}-{float(n.max()):g}: "
                           f"v = v_inf + A N^-{p1['order']:g} gives A N^-{p1['order']:g} = "
                           f"{p1['A'] * x / p1['value']:+.2%} ± {p1['A_err'] * x / abs(p1['value']):.2%} at N = {nmin:g} "
-                          f"(2σ bound {bound:.2%}); the rungs scatter by {scatter:.2%} about the fit against stated "
-                          f"errors of {rel_err:.2%}, so no order can be measured{off}"))
+                          f"(2σ bound {bound:.2%}); {why}, so no order can be measured{off}"))
     return out
