@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT / "workflows") not in sys.path:
     sys.path.insert(0, str(ROOT / "workflows"))
 
-from martini_mixture import KJ_PER_KCAL, load_martini  # noqa: E402  (the shared Martini reader)
+from martini_mixture import KJ_PER_KCAL, convert_dump, load_martini  # noqa: E402  (the shared Martini reader)
 
 AMU_KG = 1.66053906660e-27
 KB = 1.380649e-23           # J/K
@@ -102,28 +102,6 @@ def compressibility(volume_A3, temperature):
     return kap(v), float(np.std(blocks, ddof=1) / np.sqrt(len(blocks)))
 
 
-def convert(dump_path, xtc_path, gro_path, n, frame_dt_ps):
-    """The text dump (Å) as .xtc + .gro (nm, ps), one residue ``W`` per bead named ``W``."""
-    import MDAnalysis as mda
-    from MDAnalysis.coordinates.LAMMPS import DumpReader
-
-    u = mda.Universe.empty(n, n_residues=n, atom_resindex=np.arange(n), trajectory=True)
-    u.add_TopologyAttr("names", np.array(["W"] * n, dtype=object))
-    u.add_TopologyAttr("types", np.array(["W"] * n, dtype=object))
-    u.add_TopologyAttr("resnames", np.array(["W"] * n, dtype=object))
-    u.add_TopologyAttr("resids", np.arange(1, n + 1))
-    reader = DumpReader(str(dump_path), dt=frame_dt_ps)
-    with mda.Writer(str(xtc_path), n_atoms=n) as w:
-        for k, ts in enumerate(reader):
-            u.atoms.positions = ts.positions
-            u.dimensions = ts.dimensions
-            u.trajectory.ts.time = k * frame_dt_ps
-            if k == 0:
-                u.atoms.write(str(gro_path))
-            w.write(u.atoms)
-    reader.close()
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n-beads", type=int, default=1500)
@@ -154,7 +132,8 @@ def main(argv=None):
     res = run_deck(deck, out, np=1)
     wall = time.perf_counter() - t0
     frame_ps = a.every * load_martini()[0]["time_step"]
-    convert(dump, out / f"{a.name}.xtc", out / f"{a.name}.gro", a.n_beads, frame_ps)
+    # one residue W per bead named W: the mixture's converter with every bead of its type 1 (W)
+    convert_dump(dump, out / f"{a.name}.xtc", out / f"{a.name}.gro", np.ones(a.n_beads, dtype=int), frame_ps)
     dump.unlink()
     # thermo blocks: minimize, NPT equilibration, NPT production, NVT equilibration, NVT production
     npt = res.thermo[2]
