@@ -259,7 +259,7 @@ class Viscometer:
                 if target and dev > st.temperature_tolerance and dev > 3 * noise:
                     result.notes.append(f"measured temperature {result.extra['temperature']:.4f} is "
                                         f"{100 * (result.extra['temperature'] / target - 1):+.1f} % off kT = {target:g} "
-                                        f"(this cell accepts {st.temperature_tolerance:.0%}): the time step is too large "
+                                        f"(this cell accepts {st.temperature_tolerance:.1%}): the time step is too large "
                                         "for the thermostat (halve --dt)")
             if stress and math.isfinite(result.nu_fit):
                 result.extra.update(nu_from_stress(stress, st, result.nu_fit))
