@@ -120,6 +120,9 @@ def test_viscometer_report_on_a_small_ladder(tmp_path):
         assert r["wall_time"] > 0 and r["particle_steps"] == r["n_particles"] * r["n_steps"] > 0
         assert abs(r["err_fit_target"]) < 0.10     # the encoding holds the oil's viscosity
     assert rows[1]["n_particles"] > rows[0]["n_particles"]
+    # the SPH ladder holds the default cell's c0 (Mach number, Tait stiffness); q1 follows N (nu = C q1 c0 h)
+    assert rows[0]["c0"] == rows[1]["c0"] == pytest.approx(res["held"]["c0"])
+    assert rows[1]["q1"] / rows[0]["q1"] == pytest.approx(10 / 8, rel=1e-9)
     assert res["reference"]["nu_fit"]["method"] == "finest"
     assert rows[1]["err_fit"] == 0.0
     with open(res["paths"]["csv"]) as fh:

@@ -304,6 +304,11 @@ class Framework(abc.ABC):
         out = validate(given, self.CELL_OPTIONS, f"{self.name} viscometer option")
         return {k: v for k, v in out.items() if k in given}
 
+    def ladder_fixed(self, fluid) -> dict:
+        """Encoded parameters a resolution ladder (``report viscometer``) holds at their default-cell values,
+        so that only the discretisation changes from rung to rung (default: none)."""
+        return {}
+
     def encoding_for_cell(self, enc, cell: dict, preset: str = "quick"):
         """The encoding the viscometer cell with the validated *cell* options runs: *enc* unless the
         framework refines what the user left to defaults (SPH: a suspension's resolution from its bodies)."""

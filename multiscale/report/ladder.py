@@ -70,7 +70,10 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
     resolutions = sorted({int(n) for n in resolutions})
     if not resolutions or resolutions[0] < 5:
         raise ParameterError("--resolutions must be integers >= 5 (particles across the gap)")
-    points = grid(fw.name, [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu})
+    from multiscale.fluid import Fluid
+
+    held = fw.ladder_fixed(Fluid(name=name, density=rho, kinematic_viscosity=nu))   # only the discretisation changes
+    points = grid(fw.name, [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu, **held})
     meta = {"framework": fw.name, "design": "resolution ladder", "varied": ["resolution"],
             "reference": {"resolution": resolutions[-1]}, "fluid": name}
     summary = execute(points, out / "viscometer_runs", workers=workers, resume=resume, retry_failed=True,
@@ -108,7 +111,9 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
             "status", "reason"]
     csvp = write_csv(out / "viscometer_report.csv", rows, keys)
     md = [f"# Viscometer: error against run time ({fw.name}, {name}, ν target = {nu:.4g} {vu}, ρ = {rho:g})", "",
-          f"Quick {fw.name} cell, the encoding holds ν fixed while the resolution changes. Errors are "
+          f"Quick {fw.name} cell, the encoding holds ν fixed while the resolution changes"
+          + (" (and " + ", ".join(f"{k} = {v:.4g}" for k, v in held.items()) + ", the default cell's)" if held else "")
+          + ". Errors are "
           f"relative to the {ref['nu_fit']['method']} value of ν̂ fit = {ref['nu_fit']['value']:.5g} {vu} "
           f"(order p = {ref['nu_fit']['order']:.2f}) and of ν̂ half = {ref['nu_half']['value']:.5g} {vu} "
           f"({ref['nu_half']['method']}, p = {ref['nu_half']['order']:.2f}); 'fit vs target' is against the "
@@ -134,7 +139,7 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
 
     mdp = write_text_atomic(out / "viscometer_report.md", "\n".join(md) + "\n")
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png", vu)
-    return {"framework": fw.name, "units": {"nu": vu, "wall_time": "s"}, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
+    return {"framework": fw.name, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
 
 
