@@ -99,26 +99,25 @@ def test_cli_bad_stopping_rule(capsys, flag, value):
     assert rc == 2 and flag in err and len(err.strip().splitlines()) == 1
 
 
-def test_cli_no_box(capsys, tmp_path):
+def _first_frames(path, n):
+    """The shipped mixture's first *n* frames written to *path* (the format follows its suffix)."""
     import MDAnalysis as mda
 
     u = mda.Universe(str(GRO), str(XTC))
-    xyz = tmp_path / "nobox.xyz"
-    with mda.Writer(str(xyz), u.atoms.n_atoms) as w:
-        for ts in u.trajectory[:3]:
+    with mda.Writer(str(path), u.atoms.n_atoms) as w:
+        for _ in u.trajectory[:n]:
             w.write(u.atoms)
+    return path
+
+
+def test_cli_no_box(capsys, tmp_path):
+    xyz = _first_frames(tmp_path / "nobox.xyz", 3)   # xyz carries no box
     rc, err = _cli(["chain", str(GRO), str(xyz), "--select", "name W"], capsys)
     assert rc == 2 and "periodic box" in err
 
 
 def test_cli_too_short_for_diffusion(capsys, tmp_path):
-    import MDAnalysis as mda
-
-    u = mda.Universe(str(GRO), str(XTC))
-    short = tmp_path / "short.xtc"
-    with mda.Writer(str(short), u.atoms.n_atoms) as w:
-        for ts in u.trajectory[:4]:
-            w.write(u.atoms)
+    short = _first_frames(tmp_path / "short.xtc", 4)
     rc, err = _cli(["chain", str(GRO), str(short), "--select", "name W", "--select", "name P1"], capsys)
     assert rc == 2 and "too short" in err
 
