@@ -6,7 +6,7 @@ on the same machine and the same number of MPI ranks:
 
 * full length: today's protocol -- rest for 2 d/c0, shear until the steady
   state (t* >= 0.6, t > 3 t_half, stderr below the tolerance);
-* early stop: rest for ``--equilibration`` d/c0 (default 0.25), shear until
+* early stop: rest for ``--equilibration`` d/c0 (default 0.05), shear until
   :func:`multiscale.early_stop.decide` says the transient fit has converged.
 
 Prints and writes (``OUT/table4_early_stop.json``) ν̂ fit of both, their
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resolution", type=int, default=100, help="particles across the gap (Table 4: 100)")
     ap.add_argument("--np", type=int, default=2, help="MPI ranks of each run")
-    ap.add_argument("--equilibration", type=float, default=0.25, help="rest stage of the early run (d/c0)")
+    ap.add_argument("--equilibration", type=float, default=0.05, help="rest stage of the early run (d/c0; 0.05 measured equal to 0.25 within 0.1 %%)")
     ap.add_argument("--out", default="out/table4_early_stop")
     ap.add_argument("--skip-full", action="store_true", help="reuse the full-length run stored in OUT")
     args = ap.parse_args(argv)

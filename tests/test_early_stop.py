@@ -62,3 +62,25 @@ def test_transient_stop_in_the_real_viscometer_matches_the_steady_run():
     assert early.converged and any("early stop" in n for n in early.notes)
     assert abs(early.nu_fit / full.nu_fit - 1) < 0.02, (early.nu_fit, full.nu_fit)
     assert early.n_steps < 0.6 * full.n_steps, (early.n_steps, full.n_steps)
+
+
+def test_check_schedule_lands_one_check_just_past_the_earliest_stop():
+    """The viscometer's checks (transient rule) are spaced in t*; one lands within 1 % past MIN_FOURIER."""
+    from types import SimpleNamespace
+
+    from multiscale import early_stop
+    from multiscale.viscometer import runner
+
+    nu, dt, d = 1.7e-5, 3.5e-7, 1e-3
+    st = SimpleNamespace(gap=d, plan=SimpleNamespace(dt=dt, steps=160_000), nu_expected=nu, step0=0)
+    fo_per_step = nu * dt / d ** 2
+    lo = early_stop.MIN_FOURIER
+    fo, landed = 0.0, []
+    while fo < 2 * lo:
+        fo += runner._steps_to_next_check(st, nu, fo) * fo_per_step
+        landed.append(fo)
+    past = [f for f in landed if f >= lo]
+    assert lo <= past[0] <= lo * 1.01, landed
+    gaps = np.diff([f for f in landed if f > lo])
+    assert np.all(gaps <= runner.CHECK_FOURIER * 1.01), gaps     # fine spacing once the stop is near
+    assert landed[1] - landed[0] >= 2 * runner.CHECK_FOURIER        # coarse spacing far from it

@@ -304,9 +304,10 @@ class Framework(abc.ABC):
         out = validate(given, self.CELL_OPTIONS, f"{self.name} viscometer option")
         return {k: v for k, v in out.items() if k in given}
 
-    def ladder_fixed(self, fluid) -> dict:
+    def ladder_fixed(self, fluid, **options) -> dict:
         """Encoded parameters a resolution ladder (``report viscometer``) holds at their default-cell values,
-        so that only the discretisation changes from rung to rung (default: none)."""
+        so that only the discretisation changes from rung to rung (default: none).  *options* are the
+        ladder's cell options (``dimension=3``), validated by the caller's sweep points."""
         return {}
 
     def encoding_for_cell(self, enc, cell: dict, preset: str = "quick"):

@@ -212,7 +212,7 @@ class SPH(Framework):
         enc.numerics["encode_options"] = asked
         return enc
 
-    def ladder_fixed(self, fluid: Fluid) -> dict:
+    def ladder_fixed(self, fluid: Fluid, **options) -> dict:
         """The default cell's sound speed: along the ladder q1 follows the resolution (ν = C q1 c0 h at
         fixed c0), so the Mach number and the Tait stiffness stay those of the default cell.
 
@@ -221,7 +221,7 @@ class SPH(Framework):
         and ν̂ drifts up by 2 % from N = 8 to 48 without converging; at fixed c0 it converges with
         order 1.8 ± 0.3 (docs/viscometer.md).
         """
-        return {"c0": float(self.encode(fluid).params["c0"])}
+        return {"c0": float(self.encode(fluid, **options).params["c0"])}
 
     def encoding_for_cell(self, enc: EncodedFluid, cell: dict, preset: str = "quick") -> EncodedFluid:
         """A suspension cell sized from its bodies (:func:`multiscale.suspension.scenes.confined_encoding`)."""

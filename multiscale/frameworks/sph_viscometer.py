@@ -393,7 +393,7 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             f"fix profiles fluid ave/chunk 1 1 {nfreq} layers vx density/mass c_rho file profile.dat",
             f"fix wall_force all ave/time 1 {nfreq} {nfreq} f_rigid_bottom[1] f_rigid_top[1] file wall_force.dat"
             "  # wall shear stress: second route to the viscosity",
-            f"thermo {max(1, n_run // (100 if stop == 'transient' else 10))}"],  # early stop polls the log (MPI)
+            f"thermo {max(1, n_run // (400 if stop == 'transient' else 10))}"],  # early stop polls the log (MPI)
             after=["unfix profiles", "unfix wall_force"],
             origin=f"top wall at U0 from rest: start-up Couette, {n_frames} profiles",
             styles=[("fix", "ave/chunk")]))

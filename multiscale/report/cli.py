@@ -26,7 +26,7 @@ def _cmd_report(args) -> int:
         res = viscometer_report(out, fluid=args.fluid, density=args.density, viscosity=args.viscosity,
                                 resolutions=_ints(args.resolutions, "--resolutions", 5) if args.resolutions else None,
                                 workers=args.workers, max_wall_time=args.max_wall_time, resume=not args.fresh, log=log,
-                                framework=args.framework)
+                                framework=args.framework, dimension=args.dimension)
     else:
         kw = {}
         if args.bins:
@@ -53,6 +53,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--out", default="report", metavar="DIR", help="output directory (default ./report)")
     p.add_argument("--framework", default=None, help="viscometer: a framework that declares a resolution ladder (default: the registry's default)")
     p.add_argument("--fluid", default=None, help="viscometer: named fluid (default oil)")
+    p.add_argument("--dimension", type=int, choices=(2, 3), default=None,
+                   help="viscometer: the cell's dimension (sph; default 2)")
     p.add_argument("--density", type=float, help="viscometer: density in kg/m^3 (with --viscosity)")
     p.add_argument("--viscosity", type=float, help="viscometer: kinematic viscosity in m^2/s (with --density)")
     p.add_argument("--resolutions", metavar="N1,N2,...", help="viscometer: particles across the gap "

@@ -24,7 +24,7 @@ VISC_COLUMNS = (("resolution", "N across gap", "d"), ("n_particles", "particles"
 def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: float | None = None,
                       viscosity: float | None = None, resolutions: Sequence[int] | None = None, workers: int = 1,
                       max_wall_time: float | None = 1800.0, resume: bool = True, log=print,
-                      framework: str | None = None) -> dict:
+                      framework: str | None = None, dimension: int | None = None) -> dict:
     """Run the resolution ladder and write ``viscometer_report.{csv,md,png}`` in *out*.
 
     Parameters
@@ -43,6 +43,8 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
         Reuse finished rungs from an earlier report in *out*.
     framework : str, optional
         Any framework whose sweep declares a ladder (default ``registry.DEFAULT_FRAMEWORK``).
+    dimension : int, optional
+        The cell's dimension (SPH: 2 or 3; default the framework's), passed to every rung.
 
     Returns
     -------
@@ -72,10 +74,15 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
         raise ParameterError("--resolutions must be integers >= 5 (particles across the gap)")
     from multiscale.fluid import Fluid
 
-    held = fw.ladder_fixed(Fluid(name=name, density=rho, kinematic_viscosity=nu))   # only the discretisation changes
-    points = grid(fw.name, [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu, **held})
+    cell = {} if dimension is None else {"dimension": int(dimension)}
+    if cell and "dimension" not in fw.OPTIONS:
+        raise ParameterError(f"the {fw.name} framework has no dimension option; drop --dimension")
+    if cell:
+        fw.options(**cell)   # the framework's own validation of the value
+    held = fw.ladder_fixed(Fluid(name=name, density=rho, kinematic_viscosity=nu), **cell)   # only the discretisation changes
+    points = grid(fw.name, [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu, **cell, **held})
     meta = {"framework": fw.name, "design": "resolution ladder", "varied": ["resolution"],
-            "reference": {"resolution": resolutions[-1]}, "fluid": name}
+            "reference": {"resolution": resolutions[-1]}, "fluid": name, **cell}
     summary = execute(points, out / "viscometer_runs", workers=workers, resume=resume, retry_failed=True,
                       max_wall_time=max_wall_time, plot=False, meta=meta, log=log)
     from multiscale.sweep import load_table
@@ -110,8 +117,9 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
             "nu_fit", "nu_fit_stderr", "err_half", "err_fit", "err_fit_target", "profile_rms", "converged",
             "status", "reason"]
     csvp = write_csv(out / "viscometer_report.csv", rows, keys)
-    md = [f"# Viscometer: error against run time ({fw.name}, {name}, ν target = {nu:.4g} {vu}, ρ = {rho:g})", "",
-          f"Quick {fw.name} cell, the encoding holds ν fixed while the resolution changes"
+    dim = f", {cell['dimension']}D" if cell else ""
+    md = [f"# Viscometer: error against run time ({fw.name}{dim}, {name}, ν target = {nu:.4g} {vu}, ρ = {rho:g})", "",
+          f"Quick {fw.name}{dim} cell, the encoding holds ν fixed while the resolution changes"
           + (" (and " + ", ".join(f"{k} = {v:.4g}" for k, v in held.items()) + ", the default cell's)" if held else "")
           + ". Errors are "
           f"relative to the {ref['nu_fit']['method']} value of ν̂ fit = {ref['nu_fit']['value']:.5g} {vu} "
@@ -139,7 +147,7 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
 
     mdp = write_text_atomic(out / "viscometer_report.md", "\n".join(md) + "\n")
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png", vu)
-    return {"framework": fw.name, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
+    return {"framework": fw.name, **cell, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
 
 

@@ -34,6 +34,42 @@ __all__ = ["Viscometer", "CHECK_EVERY", "ACCEPT"]
 
 CHECK_EVERY = 50         # steps between watchdog checks (in-process runs); ~2 % overhead on the quick cell
 _HALF_FACTOR = 3.0       # the adaptive stop also requires t > 3 t_half
+
+CHECK_FOURIER = 0.01          # transient rule: spacing of the checks near the stop (t*)
+_FAR_FOURIER = 0.03           # ... and before it, while t* < _NEAR x early_stop.MIN_FOURIER
+_NEAR = 0.7
+
+
+def _steps_to_next_check(st, nu: float, fo: float) -> int:
+    """Transient rule: steps from a check at t* = *fo* (fitted *nu*) to the next one.
+
+    One check lands just past ``early_stop.MIN_FOURIER``, the earliest t* the rule may stop at.
+    """
+    from multiscale import early_stop
+
+    per_fourier = st.gap ** 2 / (nu * st.plan.dt)
+    lo = early_stop.MIN_FOURIER
+    spacing = CHECK_FOURIER if fo >= _NEAR * lo else _FAR_FOURIER
+    target = fo + spacing
+    if fo < lo < target:
+        target = lo * 1.005
+    return max(1, int(math.ceil((target - fo) * per_fourier)))
+
+
+def _check_interval(st, step: int, transient: bool) -> int:
+    """Steps to the next look at the profiles (at least one)."""
+    if not transient:
+        return max(1, st.plan.steps // 20)
+    from multiscale import early_stop
+
+    nu, dt = st.nu_expected, st.plan.dt
+    if not (math.isfinite(nu) and nu > 0 and dt > 0):
+        return max(1, st.plan.steps // 50)
+    per_fourier = st.gap ** 2 / (nu * dt)                      # steps per unit t* at the expected nu
+    fo = (step - st.step0) / per_fourier
+    spacing = CHECK_FOURIER if fo >= _NEAR * early_stop.MIN_FOURIER else _FAR_FOURIER
+    return max(1, int(spacing * per_fourier))
+
 #: default acceptance: |nu_fit / nu_target - 1| within this fraction is a pass
 ACCEPT = 0.05
 
@@ -324,21 +360,30 @@ class Viscometer:
             watchdog(lmp, step)
             if step <= st.step0:   # MPI runs (lmp None) too: the profiles file is read either way
                 return
-            # look at the profiles every ~5 % of the planned stage (2 % under the transient rule)
+            # look at the profiles every ~5 % of the planned stage; under the transient rule every
+            # CHECK_FOURIER of the expected t* once the stop is near, so the run ends within ~0.01 t*
+            # of the rule being met (checking every 2 % of the stage overshot it by up to 0.03 t*)
             if step < state["next"]:
                 return
-            state["next"] = step + max(1, st.plan.steps // (50 if transient else 20))
+            state["next"] = step + _check_interval(st, step, transient)
             try:
                 fr = read_segments(rundir, st)[0]
             except Exception:
                 return
             if len(fr["t"]) < 20:
                 return
+            # start from the last check's nu (or the expected one): the 31-point grid search is
+            # most of a check's cost, and the checks run beside the MPI ranks on the same cores
+            start = state.get("nu")
+            if start is None and math.isfinite(st.nu_expected) and st.nu_expected > 0:
+                start = st.nu_expected
             try:
                 fit = couette.fit_profiles(fr["t"], fr["y_star"] * st.gap, fr["u"], st.gap, st.wall_speed,
-                                           lag=True, solution=st.solution)
+                                           lag=True, solution=st.solution, nu0=start)
             except Exception:
                 return
+            if math.isfinite(fit.nu) and fit.nu > 0:
+                state["nu"] = fit.nu
             fo_end = fit.nu * (fr["t"][-1] - fit.lag_time) / st.gap ** 2
             n_rest = int(st.info.get("n_equilibrate", 0))   # MPI runs: steps counted from the stop point
             if transient:
@@ -350,6 +395,7 @@ class Viscometer:
                 if decision.stop:
                     self._early_stop = decision
                     raise _StopRun(n_rest + shear_steps)
+                state["next"] = step + _steps_to_next_check(st, fit.nu, fo_end)
                 return
             t_half = st.solution.half_time_constant() * st.gap ** 2 / fit.nu
             if fo_end >= st.steady_fourier and fr["t"][-1] > _HALF_FACTOR * t_half and fit.nu_stderr < self.tolerance * fit.nu:
