@@ -137,6 +137,27 @@ def test_viscometer_report_on_a_small_ladder(tmp_path):
     assert [r["wall_time"] for r in again["rows"]] == [r["wall_time"] for r in rows]
 
 
+def test_viscometer_report_in_3d_runs_the_3d_cell(tmp_path):
+    """--dimension 3: every rung is the 3D cell at the 3D default cell's c0 (its own calibrated model)."""
+    import multiscale as ms
+    from multiscale.fluid import load_fluid
+
+    res = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None, dimension=3)
+    assert res["dimension"] == 3 and all(r["status"] == "done" for r in res["rows"]), res["rows"]
+    oil = load_fluid("oil")
+    c0_3d = ms.generic(oil, framework="sph", dimension=3).params["c0"]
+    c0_2d = ms.generic(oil, framework="sph").params["c0"]
+    assert res["held"]["c0"] == pytest.approx(c0_3d) and abs(c0_3d / c0_2d - 1) > 0.05   # another model
+    for r in res["rows"]:
+        enc = ms.generic(oil, framework="sph", dimension=3, resolution=r["resolution"], c0=c0_3d)
+        setup = ms.Viscometer(enc).setup
+        assert r["n_particles"] == setup.n_particles and r["q1"] == pytest.approx(enc.params["q1"])
+        assert abs(r["err_fit_target"]) < 0.05
+    assert "3D" in Path(res["paths"]["markdown"]).read_text().splitlines()[0]
+    bad = _cli("report", "viscometer", "--dimension", "4", "--out", str(tmp_path / "no"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "no").exists()
+
+
 @pytest.mark.skipif(not HAVE_MIXTURE, reason="data/martini_mixture.gro/.xtc not shipped yet")
 def test_kbi_report_on_the_shipped_mixture(tmp_path):
     res = report.kbi_report(tmp_path, frames=(2, 4), log=None, nbins=60)

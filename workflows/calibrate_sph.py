@@ -49,7 +49,9 @@ FIT_AXES = (None, "q1", "c0", "spacing")
 #: the 3D design: (axis, level, q1, c0 (m/s), particles across the 1 mm gap)
 DESIGN_3D = ((None, 1.0, 10.0, 0.2, 16), ("q1", 0.5, 5.0, 0.2, 16), ("q1", 2.0, 20.0, 0.2, 16),
              ("c0", 0.5, 10.0, 0.1, 16), ("c0", 2.0, 10.0, 0.4, 16), ("spacing", 16 / 12, 10.0, 0.2, 12),
-             ("spacing", 16 / 20, 10.0, 0.2, 20))
+             ("spacing", 16 / 20, 10.0, 0.2, 20),
+             # the c0 of a 3D oil (nu = 5.2e-5 at q1 = 10, h = d/16: c0 = 0.55 m/s) lay outside [0.1, 0.4]
+             ("c0", 3.0, 10.0, 0.6, 16), ("c0", 4.0, 10.0, 0.8, 16))
 
 
 def sweep_3d(out: Path, log=print) -> list[dict]:

@@ -304,6 +304,11 @@ class Framework(abc.ABC):
         out = validate(given, self.CELL_OPTIONS, f"{self.name} viscometer option")
         return {k: v for k, v in out.items() if k in given}
 
+    def ladder(self, **options) -> tuple:
+        """Resolutions of the ``report viscometer`` ladder of the cell with these options (default:
+        :attr:`sweep` ``.ladder``; a dearer cell, e.g. SPH in 3D, may declare a shorter one)."""
+        return tuple(self.sweep.ladder)
+
     def ladder_fixed(self, fluid, **options) -> dict:
         """Encoded parameters a resolution ladder (``report viscometer``) holds at their default-cell values,
         so that only the discretisation changes from rung to rung (default: none).  *options* are the

@@ -212,6 +212,14 @@ class SPH(Framework):
         enc.numerics["encode_options"] = asked
         return enc
 
+    #: the 3D ladder: a 3D rung costs ~N^4 (N = 24: 145 s, 32: ~8 min, 48: ~40 min on one core), and the
+    #: discretisation error shows at the coarse end (N = 5: -3.2 %, N = 8: -1.0 % against N = 24)
+    LADDER_3D = (5, 6, 8, 12, 16, 24)
+
+    def ladder(self, **options) -> tuple:
+        """The 2D ladder, or :attr:`LADDER_3D` for ``dimension=3``."""
+        return self.LADDER_3D if int(options.get("dimension") or 2) == 3 else tuple(self.sweep.ladder)
+
     def ladder_fixed(self, fluid: Fluid, **options) -> dict:
         """The default cell's sound speed: along the ladder q1 follows the resolution (ν = C q1 c0 h at
         fixed c0), so the Mach number and the Tait stiffness stay those of the default cell.

@@ -58,7 +58,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--density", type=float, help="viscometer: density in kg/m^3 (with --viscosity)")
     p.add_argument("--viscosity", type=float, help="viscometer: kinematic viscosity in m^2/s (with --density)")
     p.add_argument("--resolutions", metavar="N1,N2,...", help="viscometer: particles across the gap "
-                   "(default: the framework's ladder, e.g. 8,12,16,24,32,48,64; add 100 if you can spend ~1 h)")
+                   "(default: the framework's ladder, e.g. 8,12,16,24,32,48,64 in 2D, 5,6,8,12,16,24 in 3D; add 100 if you can spend ~1 h)")
     p.add_argument("--workers", type=int, default=1, help="viscometer: Dask workers (1 keeps the timings clean)")
     p.add_argument("--max-wall-time", dest="max_wall_time", type=float, default=1800.0,
                    help="viscometer: refuse rungs predicted to take longer (s)")

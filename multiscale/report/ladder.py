@@ -60,7 +60,6 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
         raise ParameterError(f"the {fw.name} framework declares no resolution ladder (its sweep.ladder), "
                              "so there is no viscometer report for it")
     vu = fw.units.viscosity
-    resolutions = fw.sweep.ladder if resolutions is None else resolutions
     out = Path(out).resolve()
     if viscosity is not None or density is not None:
         if viscosity is None or density is None:
@@ -69,16 +68,17 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
     else:
         f = load_fluid(fluid or "oil")
         rho, nu, name = f.density, f.kinematic_viscosity, f.name
-    resolutions = sorted({int(n) for n in resolutions})
-    if not resolutions or resolutions[0] < 5:
-        raise ParameterError("--resolutions must be integers >= 5 (particles across the gap)")
-    from multiscale.fluid import Fluid
-
     cell = {} if dimension is None else {"dimension": int(dimension)}
     if cell and "dimension" not in fw.OPTIONS:
         raise ParameterError(f"the {fw.name} framework has no dimension option; drop --dimension")
     if cell:
         fw.options(**cell)   # the framework's own validation of the value
+    resolutions = fw.ladder(**cell) if resolutions is None else resolutions
+    resolutions = sorted({int(n) for n in resolutions})
+    if not resolutions or resolutions[0] < 5:
+        raise ParameterError("--resolutions must be integers >= 5 (particles across the gap)")
+    from multiscale.fluid import Fluid
+
     held = fw.ladder_fixed(Fluid(name=name, density=rho, kinematic_viscosity=nu), **cell)   # only the discretisation changes
     points = grid(fw.name, [("resolution", resolutions)], fixed={"density": rho, "viscosity": nu, **cell, **held})
     meta = {"framework": fw.name, "design": "resolution ladder", "varied": ["resolution"],
