@@ -84,3 +84,4 @@ def test_check_schedule_lands_one_check_just_past_the_earliest_stop():
     gaps = np.diff([f for f in landed if f > lo])
     assert np.all(gaps <= runner.CHECK_FOURIER * 1.01), gaps     # fine spacing once the stop is near
     assert landed[1] - landed[0] >= 2 * runner.CHECK_FOURIER        # coarse spacing far from it
+    assert runner._steps_to_next_check(st, float("nan"), 0.1) == st.plan.steps // 50   # a failed fit

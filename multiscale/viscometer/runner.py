@@ -47,6 +47,8 @@ def _steps_to_next_check(st, nu: float, fo: float) -> int:
     """
     from multiscale import early_stop
 
+    if not (math.isfinite(nu) and nu > 0 and math.isfinite(fo) and st.plan.dt > 0):
+        return max(1, st.plan.steps // 50)      # no usable fit: the planned stage's 2 %
     per_fourier = st.gap ** 2 / (nu * st.plan.dt)
     lo = early_stop.MIN_FOURIER
     spacing = CHECK_FOURIER if fo >= _NEAR * lo else _FAR_FOURIER
