@@ -183,6 +183,23 @@ def _print_result(res, visc) -> None:
     print_notes_and_outputs(res)
 
 
+#: options of the Couette cell that an equilibrium (Green-Kubo) run has no use for
+_COUETTE_ONLY = (("--export", "export"), ("--accept", "accept"), ("--tolerance", "tolerance"),
+                 ("--duration", "duration"), ("--gap", "gap"), ("--wall-speed", "wall_speed"))
+
+
+def _refuse_couette_options(args, fw) -> None:
+    """``--method greenkubo`` runs no Couette cell: an option only that cell reads is refused, not dropped."""
+    if fw is None:
+        raise InputError("--method greenkubo needs one framework (dpd, sph, ...), not a layered scene")
+    given = [flag for flag, dest in _COUETTE_ONLY if getattr(args, dest, None) is not None]
+    given += ["--" + k.replace("_", "-") for k in fw.consume_user_options(args)]
+    if given:
+        raise InputError(f"{', '.join(given)} {'belongs' if len(given) == 1 else 'belong'} to the Couette viscometer; "
+                         "--method greenkubo runs equilibrium "
+                         "replicas and has no such option (see 'multiscale greenkubo --help')")
+
+
 def _cmd_viscometer(args) -> int:
     from multiscale import registry
     from multiscale.cli import print_json
@@ -198,6 +215,7 @@ def _cmd_viscometer(args) -> int:
     args.seed = 1 if args.seed is None else args.seed
     args.preset = "quick" if args.preset is None else args.preset
     if getattr(args, "method", "couette") == "greenkubo":
+        _refuse_couette_options(args, fw)
         return _cmd_greenkubo(args)
     if layered:  # a scene of two regions, not one framework (multiscale.coupling)
         from multiscale.coupling.cli import run_layered

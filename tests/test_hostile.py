@@ -382,8 +382,14 @@ def test_cli_encode_hostile_fluid_name(capsys):
     ["viscometer", "sph", "--fluid", "oil", "--gap", "1e400", "--export", "x"],
     ["viscometer", "sph", "--fluid", "oil", "--preset", f"quick\nshell touch {MARK}", "--export", "x"],
     ["viscometer", f"sph\nshell touch {MARK}", "--fluid", "oil", "--export", "x"],
+    # an option only the Couette cell reads is refused by --method greenkubo, not dropped (it used to run
+    # the whole equilibrium job, writing nothing to x)
+    ["viscometer", "dpd", "--fluid", "water", "--method", "greenkubo", "--export", "x"],
+    ["viscometer", "dpd", "--fluid", "water", "--method", "greenkubo", "--geometry", "walls", "--out", "x"],
+    ["viscometer", "layered", "--method", "greenkubo", "--out", "x"],
 ], ids=["density_overflow", "viscosity_nan", "density_injection", "resolution_400_digits", "seed_above_lammps",
-        "seed_40_digits", "gap_overflow", "preset_injection", "framework_injection"])
+        "seed_40_digits", "gap_overflow", "preset_injection", "framework_injection", "greenkubo_export",
+        "greenkubo_cell_option", "greenkubo_layered"])
 def test_cli_hostile_flags_exit_2(argv, capsys, sandbox):
     _cli(capsys, *argv)
     assert not (sandbox / "x").exists()
