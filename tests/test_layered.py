@@ -84,6 +84,52 @@ def test_hertz_cross_term_option_and_refusals():
         build_setup(lo, up, split=0.1)
 
 
+# ---------------------------------------------------- the SPH layer's q1
+def test_sph_layer_q1_is_the_model_corrected_by_the_measured_precompression_factor():
+    from multiscale import viscosity_model as vm
+    from multiscale.frameworks.sph import viscosity_model
+    from multiscale.frameworks.sph_region import PRECOMPRESSION_LADDER, precompression_factor
+    from multiscale.frameworks.sph_viscometer import preset
+
+    # the line through the ladder holds every measured point (docs/coupling.md: within 0.4 %)
+    s_cal = preset("quick")["precompression"]
+    at_cal = dict(PRECOMPRESSION_LADDER)[s_cal]
+    for s, ratio in PRECOMPRESSION_LADDER:
+        assert precompression_factor(s) == pytest.approx(ratio / at_cal, rel=0.01)
+    assert precompression_factor(s_cal) == pytest.approx(1.0, rel=1e-12)
+    for upper in ("sph:water", "sph:density=997.05,viscosity=5.4e-6"):
+        lo, up = _layers("dpd:water", upper)
+        sph = build_setup(lo, up, preset_name="reference").info["regions"]["upper"]["params_si"]
+        nu, s = up.fluid.kinematic_viscosity, sph["precompression"]
+        model = viscosity_model(2)
+        # the q1 that the calibrated model gives for nu / f(s), at the layer's own c0 and h
+        assert sph["q1"] == pytest.approx(vm.invert_q1(model, nu / precompression_factor(s), sph["c0"], 5e-5),
+                                          rel=1e-12)
+        assert sph["q1"] * sph["precompression_factor"] == pytest.approx(sph["q1_model"], rel=1e-12)
+    # an independent measurement: the uncorrected water layer alone in the SPH cell read 1.089 x the model
+    # (c0 0.0622, q1 1.616, s 0.05, E 1e6, U0 6.22e-3; docs/coupling.md), the ladder predicts f(0.05)
+    assert precompression_factor(0.05) == pytest.approx(1.089, rel=0.03)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("upper, speed", [("sph:water", 1.0), ("sph:density=997.05,viscosity=5.4e-6", 0.5)])
+def test_sph_layer_parameters_read_their_viscosity_alone_in_the_sph_cell(upper, speed):
+    """The layer's (c0, q1, h, E, s) in the ordinary SPH cell: nu_fit within 3 % of the fluid's nu.
+
+    The viscous layer runs at half the layered U0: at the full U0 (tau/P = 0.15 at the layer's 0.22 Pa)
+    the SPH cell's own walls let go of the fluid during the start-up (its first row fell to 0.39 U0,
+    nu_fit 0.68-0.73 x, measured), which the layered cell's SPH rows do not (first row >= U0, 16 replicas).
+    """
+    lo, up = _layers("dpd:water", upper)
+    st = build_setup(lo, up, preset_name="reference")
+    sph = st.info["regions"]["upper"]["params_si"]
+    enc = ms.generic(up.fluid, framework="sph", params={
+        "density": up.params["density"], "c0": sph["c0"], "q1": sph["q1"], "spacing": st.info["spacing"],
+        "kernel_radius": sph["kernel_radius"], "contact_stiffness": sph["contact_stiffness"]})
+    res = Viscometer(enc, wall_speed=speed * st.wall_speed, precompression=sph["precompression"]).run()
+    assert res.nu_fit / up.fluid.kinematic_viscosity == pytest.approx(1.0, abs=0.03)
+
+
 # ------------------------------------------------------------ estimators
 def test_interface_fit_recovers_a_known_piecewise_profile():
     m = TwoLayerCouette(0.5e-3, 0.5e-3, 1000.0, 1e-6, 1000.0, 6e-6, 0.01)
@@ -251,7 +297,6 @@ def test_acceptance_two_fluids_interface_velocity(two_fluids_reference):
 
 
 @pytest.mark.long
-@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
 def test_acceptance_two_fluids_slopes(two_fluids_reference):
     L = two_fluids_reference.layered
     assert L["slope_lower"] == pytest.approx(L["slope_lower_exact"], rel=0.05)

@@ -12,7 +12,11 @@ pressure the scene asks it to hold, which fixes the sound speed
     c_0 = \\sqrt{7 P / (\\rho_0 ((1+s)^7 - 1))},
 
 and q1 follows from the calibrated viscosity model
-(:func:`multiscale.frameworks.sph.viscosity_model`) for the fluid's ν.
+(:func:`multiscale.frameworks.sph.viscosity_model`) for the fluid's ν,
+corrected for the layer's precompression: the model was calibrated in the
+SPH cell at that cell's s (2 %), and the measured ν grows with s
+(:data:`PRECOMPRESSION_LADDER`, :func:`precompression_factor`; +11 % at the
+layer's 5 %), so ``q1 = q1_model(ν / f(s))``.
 Mass per particle is rho h^2 (the fluid's mass density on the lattice);
 the SPH density variable reads rho (1 + s).
 """
@@ -25,11 +29,35 @@ from multiscale import viscosity_model as _vm
 from multiscale.errors import ParameterError
 from multiscale.scene import PairTerm, Part
 
-__all__ = ["build_region", "DEFAULTS"]
+__all__ = ["build_region", "DEFAULTS", "PRECOMPRESSION_LADDER", "precompression_factor"]
 
 DEFAULTS = {"precompression": 0.05, "mach": 0.1, "contact_stiffness": 1.0e9}
 TAIT_EXPONENT = 7
 KERNEL_FACTOR = 1.25
+#: nu_fit / model against the precompression s, measured in the quick SPH cell at the calibration's other
+#: numbers (c0 = 0.2 m/s, q1 = 3.039, h = 5e-5 m, E = 1e9 Pa, U0 = 1e-3 m/s; nu model 5.4e-6 m^2/s):
+#: ``multiscale viscometer sph --params p.toml --precompression S --json`` (docs/coupling.md, "The SPH layer's
+#: viscosity").  Linear in s within 0.4 %; checked on the layer's own numbers (c0 0.0622, E 1e6, s 0.05):
+#: 1.09 (water, q1 1.62) and 1.09 (nu 5.4e-6 at U0/2) against the ladder's 1.109.
+PRECOMPRESSION_LADDER = ((0.01, 0.9727), (0.02, 1.0143), (0.03, 1.0516), (0.05, 1.1246), (0.08, 1.2324))
+
+
+def precompression_factor(s: float, calibrated: float | None = None) -> float:
+    """Measured nu at precompression *s* over nu at the calibration's *calibrated* s (-).
+
+    Least-squares line through :data:`PRECOMPRESSION_LADDER`; *calibrated* defaults to the SPH
+    viscometer cell's precompression (``forcefields/sph/viscometer.toml``), where the viscosity model
+    was calibrated.  Outside the ladder's s range the line is extrapolated (the caller notes it).
+    """
+    from multiscale.frameworks.sph_viscometer import preset
+
+    s_cal = float(preset("quick")["precompression"] if calibrated is None else calibrated)
+    xs = [p[0] for p in PRECOMPRESSION_LADDER]
+    ys = [p[1] for p in PRECOMPRESSION_LADDER]
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+    return (my + slope * (s - mx)) / (my + slope * (s_cal - mx))
 
 
 def _f(x: float) -> str:
@@ -57,8 +85,14 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     B = P / ((1.0 + s) ** TAIT_EXPONENT - 1.0)
     c0 = math.sqrt(TAIT_EXPONENT * B / rho)
     model = viscosity_model(2)
-    q1 = _vm.invert_q1(model, nu, c0, h)
+    f_s = precompression_factor(s)
+    q1_model = _vm.invert_q1(model, nu, c0, h)
+    q1 = _vm.invert_q1(model, nu / f_s, c0, h)
     notes = []
+    s_lo, s_hi = PRECOMPRESSION_LADDER[0][0], PRECOMPRESSION_LADDER[-1][0]
+    if not s_lo <= s <= s_hi:
+        notes.append(f"SPH precompression {s:g} is outside the measured ladder [{s_lo:g}, {s_hi:g}]: the "
+                     f"precompression correction of q1 (x {1 / f_s:.3g}) is an extrapolation")
     lo, hi = (model.get("valid", {}).get("q1") or (None, None))
     if lo is not None and not lo <= q1 <= hi:
         notes.append(f"SPH q1 = {q1:.3g} is outside the viscosity model's calibrated range [{lo:g}, {hi:g}]: "
@@ -83,7 +117,8 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     pair = [
         PairTerm("smd/ulsph", "*DENSITY_CONTINUITY *VELOCITY_GRADIENT *NO_GRADIENT_CORRECTION",
                  [(str(t), str(t), f"*COMMON {_f(rho)} {_f(c0)} {_f(q1)} 1.0 0.0 *EOS_TAIT 7 *END")],
-                 origin=f"{g}: SPH, Tait EOS + artificial viscosity q1 = {q1:.3g}, c0 = {c0:.3g} m/s"),
+                 origin=f"{g}: SPH, Tait EOS + artificial viscosity q1 = {q1:.3g} (viscosity model {q1_model:.3g} / "
+                        f"{f_s:.3g}, the measured precompression factor at s = {s:g}), c0 = {c0:.3g} m/s"),
         PairTerm("smd/hertz", "1.0", [(str(min(t, w)), str(max(t, w)), f"{E:.6g}  # SPH-wall Hertz contacts")],
                  origin=f"{g}: SPH-wall Hertz contacts, E = {E:.3g} Pa"),
     ]
@@ -96,6 +131,6 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
         origin=f"sph region ({name})", type=t, group=g, setup=setup, pair=pair, fixes=fixes, criteria=crit,
         density=rho, nu=nu, sets_pressure=False, pressure=P, kT=None, max_wall_speed=U_max,
         interface={"hertz": {"E": E}},
-        info={"c0": c0, "q1": q1, "precompression": s, "tait_B": B, "contact_stiffness": E, "kernel_radius": kr,
+        info={"c0": c0, "q1": q1, "q1_model": q1_model, "precompression_factor": f_s, "precompression": s, "tait_B": B, "contact_stiffness": E, "kernel_radius": kr,
               "mach_limit": ma},
         n_particles=n_part, speed_limit=5.0 * U_max + 0.5 * c0, notes=notes)
