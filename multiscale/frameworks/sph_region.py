@@ -131,6 +131,6 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
         origin=f"sph region ({name})", type=t, group=g, setup=setup, pair=pair, fixes=fixes, criteria=crit,
         density=rho, nu=nu, sets_pressure=False, pressure=P, kT=None, max_wall_speed=U_max,
         interface={"hertz": {"E": E}},
-        info={"c0": c0, "q1": q1, "q1_model": q1_model, "precompression_factor": f_s, "precompression": s, "tait_B": B, "contact_stiffness": E, "kernel_radius": kr,
-              "mach_limit": ma},
+        info={"c0": c0, "q1": q1, "q1_model": q1_model, "precompression_factor": f_s, "precompression": s,
+              "tait_B": B, "contact_stiffness": E, "kernel_radius": kr, "mach_limit": ma},
         n_particles=n_part, speed_limit=5.0 * U_max + 0.5 * c0, notes=notes)
