@@ -125,7 +125,7 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     fixes = [Part(f"{g}: updated-Lagrangian SPH integration (sph region)",
                   [f"fix integrate_{g} {g} smd/integrate_ulsph"], styles=[("fix", "smd/integrate_ulsph")])]
     U_max = ma * c0
-    crit = [c for c in sph_criteria(h, rho, c0, U_max, nu, E, s)]
+    crit = sph_criteria(h, rho, c0, U_max, nu, E, s, q1=q1, kernel_radius=kr)
     n_part = int(round(Lx / h)) * cell.n_rows
     return Region(
         origin=f"sph region ({name})", type=t, group=g, setup=setup, pair=pair, fixes=fixes, criteria=crit,
