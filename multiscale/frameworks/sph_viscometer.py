@@ -425,7 +425,10 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             "frame_every": nfreq, "planned_fourier": fo_plan, "reversal": bool(reversal)}
     # steady wall shear stress tau = (F_bottom - F_top)/2 / A (A = Lx per unit depth in 2D, Lx Lz in 3D), eta = tau/(U0/d)
     stress = StressRoute(file="wall_force.dat", weights=(0.5, -0.5), scale=1.0 / (Lx * (Lz if dim == 3 else 1.0)),
-                         mass_density=rho0 * (1 + s), shear_rate=U0 / d, what="wall shear stress")
+                         # the mass density is rho0: each particle carries rho0 h^dim on an h^dim lattice cell
+                         # (smd/mass/density is set before the fluid's volume is shrunk by 1 + s, which only
+                         # raises the SPH density variable); dividing by rho0 (1 + s) read nu_stress low by 1 + s
+                         mass_density=rho0, shear_rate=U0 / d, what="wall shear stress")
 
     def residual_over_spacing(run) -> dict:
         r = reversal_residual(run)
