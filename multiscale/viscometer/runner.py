@@ -59,18 +59,13 @@ def _steps_to_next_check(st, nu: float, fo: float) -> int:
 
 
 def _check_interval(st, step: int, transient: bool) -> int:
-    """Steps to the next look at the profiles (at least one)."""
+    """Steps to the next look at the profiles (at least one), before a fit has said where the run is."""
     if not transient:
         return max(1, st.plan.steps // 20)
-    from multiscale import early_stop
+    nu = st.nu_expected                                   # the expected nu places the run in t*
+    fo = (step - st.step0) * nu * st.plan.dt / st.gap ** 2 if math.isfinite(nu) else float("nan")
+    return _steps_to_next_check(st, nu, fo)
 
-    nu, dt = st.nu_expected, st.plan.dt
-    if not (math.isfinite(nu) and nu > 0 and dt > 0):
-        return max(1, st.plan.steps // 50)
-    per_fourier = st.gap ** 2 / (nu * dt)                      # steps per unit t* at the expected nu
-    fo = (step - st.step0) / per_fourier
-    spacing = CHECK_FOURIER if fo >= _NEAR * early_stop.MIN_FOURIER else _FAR_FOURIER
-    return max(1, int(spacing * per_fourier))
 
 #: default acceptance: |nu_fit / nu_target - 1| within this fraction is a pass
 ACCEPT = 0.05
@@ -376,9 +371,8 @@ class Viscometer:
                 return
             # start from the last check's nu (or the expected one): the 31-point grid search is
             # most of a check's cost, and the checks run beside the MPI ranks on the same cores
-            start = state.get("nu")
-            if start is None and math.isfinite(st.nu_expected) and st.nu_expected > 0:
-                start = st.nu_expected
+            start = state.get("nu", st.nu_expected)
+            start = start if math.isfinite(start) and start > 0 else None
             try:
                 fit = couette.fit_profiles(fr["t"], fr["y_star"] * st.gap, fr["u"], st.gap, st.wall_speed,
                                            lag=True, solution=st.solution, nu0=start)
