@@ -195,39 +195,35 @@ def walls(runs: dict) -> None:
     save_figure(fig, FIG / "suspension_corrugated_wall.png")
 
 
+def _dilute_series(runs: dict, title: str, cell: str, with_fit_route: bool = False) -> None:
+    """A 2D dilute series: its table rows and the intrinsic viscosity against Einstein's 2."""
+    if not runs:
+        return
+    print(f"\n## {title}\n")
+    rows = sorted(runs.values(), key=lambda r: r["solid_fraction"])
+    for r in rows:
+        fit_cell = (f" {r['relative_viscosity_fit']:.4f} ± {r['relative_viscosity_fit_err']:.4f} |"
+                    if with_fit_route else "")
+        print(f"| {r['solid_fraction']:.4f} | {r['n_bodies']:.0f} | {r['relative_viscosity']:.4f} ± "
+              f"{r['relative_viscosity_err']:.4f} |{fit_cell} {rheology.einstein(r['solid_fraction'], 2):.4f} | "
+              f"{r.get('spin_ratio', float('nan')):.3f} |")
+    fit = rheology.intrinsic_viscosity([r["solid_fraction"] for r in rows], [r["relative_viscosity"] for r in rows],
+                                       [r["relative_viscosity_err"] for r in rows])
+    print(f"\nintrinsic viscosity (wall stress, {cell}, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
+          f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
+
+
 if __name__ == "__main__":
     d = Path(sys.argv[1])
     FIG.mkdir(parents=True, exist_ok=True)
-    conf = _load(d, "confinement")
-    if conf:
-        print("\n## confinement (d = 30 h)\n")
-        rows = sorted(conf.values(), key=lambda r: r["solid_fraction"])
-        for r in rows:
-            print(f"| {r['solid_fraction']:.4f} | {r['n_bodies']:.0f} | {r['relative_viscosity']:.4f} ± "
-                  f"{r['relative_viscosity_err']:.4f} | {r['relative_viscosity_fit']:.4f} ± {r['relative_viscosity_fit_err']:.4f} | "
-                  f"{rheology.einstein(r['solid_fraction'], 2):.4f} | {r.get('spin_ratio', float('nan')):.3f} |")
-        fit = rheology.intrinsic_viscosity([r["solid_fraction"] for r in rows], [r["relative_viscosity"] for r in rows],
-                                           [r["relative_viscosity_err"] for r in rows])
-        print(f"\nintrinsic viscosity (wall stress, d = 30 h, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
-              f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
+    _dilute_series(_load(d, "confinement"), "confinement (d = 30 h)", "d = 30 h", with_fit_route=True)
     sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell (h = d/16)", "spheres"),
                                                   ("3D, 16 x 21 x 11 cell (h = d/20)", "spheres_confinement"))}
     sph = {k: v for k, v in sph.items() if v}
     if sph:
         print("\n## spheres (3D)")
         spheres(sph)
-    dflt = _load(d, "defaults")
-    if dflt:
-        print("\n## the default suspension cell (2D)\n")
-        rows = sorted(dflt.values(), key=lambda r: r["solid_fraction"])
-        for r in rows:
-            print(f"| {r['solid_fraction']:.4f} | {r['n_bodies']:.0f} | {r['relative_viscosity']:.4f} ± "
-                  f"{r['relative_viscosity_err']:.4f} | {rheology.einstein(r['solid_fraction'], 2):.4f} | "
-                  f"{r.get('spin_ratio', float('nan')):.3f} |")
-        fit = rheology.intrinsic_viscosity([r["solid_fraction"] for r in rows], [r["relative_viscosity"] for r in rows],
-                                           [r["relative_viscosity_err"] for r in rows])
-        print(f"\nintrinsic viscosity (wall stress, default cell, {fit['n']} fractions): [eta] = {fit['slope']:.3f} ± "
-              f"{fit['slope_err']:.3f}; Einstein 2D = 2: {100 * (fit['slope'] / 2 - 1):+.1f} %")
+    _dilute_series(_load(d, "defaults"), "the default suspension cell (2D)", "default cell")
     for name, fn in (("fractions", fractions), ("salting", salting), ("walls", walls)):
         runs = _load(d, name)
         if runs:
