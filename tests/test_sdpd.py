@@ -2,6 +2,7 @@
 
 import json
 import math
+import tempfile
 import subprocess
 import sys
 
@@ -72,8 +73,10 @@ def _within_2_percent(res):
     return abs(res["temperature"] - OIL_T) < 0.02 * OIL_T + 2.5 * res["temperature_stderr"]
 
 
-def test_temperature_at_rest_and_thermal_speed():
+def test_temperature_at_rest_and_thermal_speed(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))   # where its scratch run would be left
     res = at_rest(ms.generic("oil", framework="sdpd", resolution=10))
+    assert not list(tmp_path.iterdir()), "at_rest left its scratch directory behind"
     assert res["temperature_stderr"] < 0.02 * OIL_T, res
     assert _within_2_percent(res), res
     for key in ("v_rms_x", "v_rms_y"):

@@ -10,6 +10,7 @@ without the shear stage and returns both.
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -57,7 +58,11 @@ def at_rest(enc, *, steps: int | None = None, seed: int = 1, dt: float | None = 
         origin="at rest: thermal motion only")]
     sc.outputs = [Part("thermo output", ["thermo_modify norm no lost error", "thermo 1000"])]
     base = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="multiscale-sdpd-rest-"))
-    res = engine.run_deck(sc.render(), base)
+    try:
+        res = engine.run_deck(sc.render(), base)
+    finally:
+        if not workdir:   # a scratch directory of ours: the caller asked to keep nothing
+            shutil.rmtree(base, ignore_errors=True)
     block = res.thermo[-1]
     keep = block["Step"] > block["Step"][0] + 0.2 * n_sample   # skip the first fifth of the sample
     m = float(p["density"]) * h * h
