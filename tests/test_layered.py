@@ -21,7 +21,7 @@ import pytest
 import multiscale as ms
 from multiscale.cli import main
 from multiscale.coupling.cli import parse_layer
-from multiscale.coupling.estimate import fit_layer, interface_fit, transient_rms
+from multiscale.coupling.estimate import fit_layer, interface_fit, packing, transient_rms, wall_stress
 from multiscale.coupling.layered import build_setup
 from multiscale.coupling.viscometer import LAYERED_KEYS, LayeredViscometer
 from multiscale.errors import InputError, ParameterError
@@ -149,6 +149,39 @@ def test_interface_fit_recovers_a_known_piecewise_profile():
     assert transient_rms(np.ones((2, 3)), np.zeros((2, 3))) == pytest.approx(1.0)
 
 
+def test_wall_stress_reads_the_steady_force_per_length_of_both_walls():
+    """Windows of a known stress tau with noise: the steady mean per wall, the replica spread as its error,
+    the start-up windows left out, the sign convention (the fluid drags the fixed wall forward, the moving one back)."""
+    rng = np.random.default_rng(3)
+    tau, L = 0.0055, 1.2e-3
+    steps = np.arange(1, 101) * 210.0
+    runs = []
+    for _ in range(8):
+        start = np.where(steps < 5000, 3.0, 1.0)                # a start-up transient the estimator must skip
+        fb = tau * L * start + rng.normal(0, 0.2 * tau * L, steps.size)
+        ft = -tau * L * start + rng.normal(0, 0.05 * tau * L, steps.size)
+        runs.append(np.column_stack([steps, fb, ft]))
+    ws = wall_stress(runs, L, 5000)
+    assert ws.samples == 8
+    assert ws.bottom == pytest.approx(tau, abs=4 * ws.bottom_stderr) and ws.top == pytest.approx(tau, abs=4 * ws.top_stderr)
+    # the replica-mean error of 77 windows x 8 runs of 20 % / 5 % noise
+    assert ws.bottom_stderr == pytest.approx(0.2 * tau / np.sqrt(8 * 77), rel=0.5)
+    assert ws.top_stderr < ws.bottom_stderr and abs(ws.value - ws.top) < abs(ws.value - ws.bottom) + 1e-15
+    assert np.isnan(wall_stress(runs[:1], L, 5000).top_stderr)     # one run: no honest error bar
+    assert wall_stress(runs, L, 0).top > 1.2 * tau                  # the transient, if not skipped, biases it
+    with pytest.raises(ParameterError):
+        wall_stress(runs, 0.0, 5000)
+
+
+def test_packing_is_bulk_particles_per_bin_over_the_lattice():
+    counts = np.array([37, 54, 53, 53, 52, 44, 38, 50, 51, 50, 48], float)
+    mask = np.zeros(11, bool)
+    mask[1:5] = True
+    p, e = packing(counts, 48, mask)
+    assert p == pytest.approx(53.0 / 48) and e == pytest.approx(np.std(counts[1:5], ddof=1) / 2 / 48)
+    assert np.isnan(packing(counts, 48, np.zeros(11, bool))[0])
+
+
 # --------------------------------------------------------------------- CLI
 @pytest.mark.parametrize("argv, words", [
     (["--lower", "dpd:water"], "--upper"),
@@ -253,6 +286,26 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
     assert abs(d["temperature_lower"] - 1) < 0.05          # the thermal layer stays at its kT
     assert d["temperature_upper"] < 0.05                   # the athermal layer stays cold
     assert d["heat_flow"] > 0                              # heat flows into the athermal layer
+    L = res.layered
+    for k in ("lower", "upper"):
+        assert 0.8 < L[f"packing_{k}"] < 1.25, (k, L[f"packing_{k}"])   # measured 1.05-1.11
+    # the quick cell ends at the exact steady time: no steady part for the wall stress, and it says so
+    assert "wall_stress" not in L and any("no steady wall stress" in n for n in d["notes"])
+
+
+@pytest.mark.slow
+def test_steady_wall_stress_balances_on_both_walls(tmp_path):
+    """Momentum balance in the steady state: both walls carry the same stress (docs/coupling.md, fifth pass:
+    bottom 1.39 +- 0.34, top 1.29 +- 0.06 x the exact, 4 replicas).  Four quick-cell start-ups of 2.5 steady
+    times; the bound is 4 standard errors of the replicas' spread (3 degrees of freedom)."""
+    lo, up = _layers()
+    res = LayeredViscometer(lo, up, preset="quick", duration=2.5, seed=5, replicas=4).run()
+    L = res.layered
+    assert abs(L["wall_stress_bottom"] - L["wall_stress_top"]) < 4 * np.hypot(L["wall_stress_bottom_stderr"],
+                                                                           L["wall_stress_top_stderr"])
+    assert L["wall_stress_ratio"] == pytest.approx(L["wall_stress"] / L["wall_stress_exact"], rel=1e-12)
+    for k in ("lower", "upper"):
+        assert L[f"eta_{k}_ratio"] > 0 and L[f"eta_{k}_ratio_stderr"] > 0
 
 
 ACCEPTANCE = "issue 13 acceptance; measured shortfall in docs/coupling.md"
@@ -286,6 +339,15 @@ def test_acceptance_same_fluid_small_interface_slip(same_fluid_reference):
 def test_acceptance_same_fluid_one_nu(same_fluid_reference):
     res = same_fluid_reference
     assert abs(res.nu_fit / res.nu_target - 1) < 0.05
+
+
+@pytest.mark.long
+@pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
+def test_acceptance_same_fluid_one_nu_by_the_steady_wall_stress(same_fluid_reference):
+    """Item 2 by the estimator that does not rest on the start-up: one fluid, tau = eta U0 / d (fifth pass:
+    1.29 +- 0.06 x, 4 replicas; third pass 1.33 x, 16 replicas)."""
+    L = same_fluid_reference.layered
+    assert abs(L["wall_stress_ratio"] - 1) + 2 * L["wall_stress_ratio_stderr"] < 0.05
 
 
 @pytest.mark.long

@@ -11,7 +11,17 @@ Everything here works on arrays already read from a run (no LAMMPS):
 * per-layer temperatures are profile-unbiased (the centre-of-mass velocity
   of every y-bin is removed before the kinetic energy is counted), in units
   of the thermal region's kT;
-* the heat flow is the power of the cross forces on the athermal region.
+* the heat flow is the power of the cross forces on the athermal region;
+* the steady wall stress is the walls' tangential force per length (the
+  force ``fix setforce`` removes from each rigid wall row), the one
+  estimator of the layers' steady viscosities that does not rest on the
+  start-up: for one fluid it is :math:`\eta U_0/d`, for two
+  :math:`U_0/(d_1/\eta_1 + d_2/\eta_2)`, and the per-layer viscosity is
+  :math:`\tau/\dot\gamma_k` with the layer's interior slope;
+* the packing of a layer is its particles per bin over the lattice's (one
+  row of ``nx`` per bin) in the bins away from the walls and the interface:
+  a region is placed at the lattice's density, and depletion zones at the
+  interface or a wall squeeze the rest of it.
 """
 
 from __future__ import annotations
@@ -22,7 +32,8 @@ import numpy as np
 
 from multiscale.errors import ParameterError
 
-__all__ = ["LineFit", "fit_layer", "InterfaceFit", "interface_fit", "transient_rms", "layer_temperature"]
+__all__ = ["LineFit", "fit_layer", "InterfaceFit", "interface_fit", "transient_rms", "layer_temperature",
+           "WallStress", "wall_stress", "packing"]
 
 
 @dataclass(frozen=True)
@@ -94,3 +105,79 @@ def layer_temperature(y, temperature, mask) -> tuple[float, float]:
         return float("nan"), float("nan")
     err = float(np.std(t, ddof=1) / np.sqrt(t.size)) if t.size > 1 else float("nan")
     return float(np.mean(t)), err
+
+
+@dataclass(frozen=True)
+class WallStress:
+    """Steady tangential stress on each wall (Pa), with standard errors; ``value`` is their weighted mean."""
+
+    bottom: float
+    bottom_stderr: float
+    top: float
+    top_stderr: float
+    samples: int          # independent start-ups (replicas) behind each figure; 1: no error bars
+
+    @property
+    def value(self) -> float:
+        w = [1.0 / e ** 2 if e > 0 and np.isfinite(e) else 0.0 for e in (self.bottom_stderr, self.top_stderr)]
+        if sum(w) == 0:
+            return 0.5 * (self.bottom + self.top)
+        return (w[0] * self.bottom + w[1] * self.top) / sum(w)
+
+    @property
+    def stderr(self) -> float:
+        w = [1.0 / e ** 2 for e in (self.bottom_stderr, self.top_stderr) if e > 0 and np.isfinite(e)]
+        return float(1.0 / np.sqrt(sum(w))) if w else float("nan")
+
+
+def _mean_and_error(per_run: list[np.ndarray]) -> tuple[float, float]:
+    """Mean of the runs' means; the error is their spread (independent start-ups), NaN for one run.
+
+    Block errors of one run are not used: the wall force of a thermal layer is correlated over the slowest
+    mode of the gap, i.e. over the steady part itself (one quick-cell run: blocks read 0.47 x tau where
+    reference replicas scatter by 0.67 x tau per run; docs/coupling.md, fifth pass).
+    """
+    means = [float(np.mean(v)) for v in per_run if len(v)]
+    if not means:
+        return float("nan"), float("nan")
+    if len(means) > 1:
+        return float(np.mean(means)), float(np.std(means, ddof=1) / np.sqrt(len(means)))
+    return means[0], float("nan")
+
+
+def wall_stress(forces: list[np.ndarray], length: float, steady_step: float) -> WallStress:
+    """Steady shear stress on the two walls from ``fix ave/time`` rows of (step, F_bottom_x, F_top_x).
+
+    Parameters
+    ----------
+    forces : list of array, shape (n, 3)
+        One array per start-up: the step (counted from the start of the shear) and the x force (N per metre of
+        depth in 2D) the fluid exerts on the bottom (fixed) and top (moving) wall rows, window-averaged.
+    length : float
+        Periodic length Lx (m).
+    steady_step : float
+        First step of the steady part (windows ending at or before it are left out).
+
+    Returns
+    -------
+    WallStress
+        ``bottom`` = <F_bottom>/Lx and ``top`` = -<F_top>/Lx (Pa): in steady Couette flow both equal the
+        shear stress, the fluid dragging the fixed wall forward and the moving one back.
+    """
+    if not (length > 0 and np.isfinite(length)):
+        raise ParameterError(f"the cell length must be a positive length in m, got {length!r}")
+    rows = [np.asarray(f, float) for f in forces if np.asarray(f).ndim == 2 and np.asarray(f).shape[1] >= 3]
+    steady = [f[f[:, 0] > steady_step] for f in rows]
+    bottom = _mean_and_error([f[:, 1] / length for f in steady])
+    top = _mean_and_error([-f[:, 2] / length for f in steady])
+    return WallStress(bottom[0], bottom[1], top[0], top[1], sum(1 for f in steady if len(f)))
+
+
+def packing(counts, nx: int, mask) -> tuple[float, float]:
+    """Mean particles per bin over the lattice's *nx* in the bins of *mask*, with its standard error."""
+    c = np.asarray(counts, float)[np.asarray(mask, bool)]
+    c = c[np.isfinite(c)]
+    if not c.size or nx < 1:
+        return float("nan"), float("nan")
+    err = float(np.std(c, ddof=1) / np.sqrt(c.size)) / nx if c.size > 1 else float("nan")
+    return float(np.mean(c)) / nx, err

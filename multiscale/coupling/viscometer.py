@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from multiscale.coupling.estimate import interface_fit, layer_temperature, transient_rms
+from multiscale.coupling.estimate import interface_fit, layer_temperature, packing, transient_rms, wall_stress
 from multiscale.encoded import EncodedFluid
 from multiscale.errors import ParameterError
 from multiscale.frameworks.dpd_theory import KB
@@ -36,6 +36,9 @@ __all__ = ["LayeredViscometer", "LayeredResult", "LAYERED_KEYS"]
 
 LAYERED_KEYS = ("interface_velocity", "interface_velocity_exact", "slope_ratio", "slope_ratio_exact",
                 "interface_slip", "temperature_lower", "temperature_upper", "heat_flow")
+
+
+STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
 
 
 class _Scene:
@@ -230,6 +233,79 @@ class LayeredViscometer(Viscometer):
         n_lower = raw["data"][len(raw["steps"]) // 2:, :, raw["columns"].index("density/number")].mean(axis=0)
         return n_lower * h * length     # 2D number density x bin area = particles per bin
 
+    def _steady_stress(self, out: dict, notes: list, model: TwoLayerCouette, rundirs: list[Path]) -> None:
+        """Steady wall stress against the exact two-layer stress, and each layer's viscosity by stress / slope."""
+        st = self.setup
+        forces = [_read_windows(r / "wall_force.dat") for r in rundirs]
+        first = model.steady_time / st.plan.dt
+        n_steady = min((int(np.sum(f[:, 0] > first)) for f in forces if f.ndim == 2 and f.shape[1] >= 3), default=0)
+        if n_steady < STEADY_WINDOWS:
+            notes.append(f"no steady wall stress: {n_steady} force windows after the exact steady time "
+                         f"{model.steady_time:.3g} s (need {STEADY_WINDOWS}; --preset reference or a longer --duration)")
+            return
+        ws = wall_stress(forces, st.info["length"], first)
+        if not ws.samples or not math.isfinite(ws.value):
+            return
+        ratio, err = ws.value / model.tau, ws.stderr / model.tau
+        out.update(wall_stress=ws.value, wall_stress_stderr=ws.stderr, wall_stress_exact=model.tau,
+                   wall_stress_bottom=ws.bottom, wall_stress_bottom_stderr=ws.bottom_stderr,
+                   wall_stress_top=ws.top, wall_stress_top_stderr=ws.top_stderr,
+                   wall_stress_ratio=ratio, wall_stress_ratio_stderr=err)
+        out["units"].update(wall_stress="Pa", wall_stress_exact="Pa", wall_stress_ratio="fraction of the exact",
+                            eta_lower_ratio="fraction of the lower fluid's target", 
+                            eta_upper_ratio="fraction of the upper fluid's target")
+        per_layer = []
+        for k in ("lower", "upper"):
+            slope, exact = out.get(f"slope_{k}"), out.get(f"slope_{k}_exact")
+            if slope and exact and math.isfinite(slope) and slope > 0:
+                eta = ratio * exact / slope
+                se = out.get(f"slope_{k}_stderr")
+                rel = math.hypot(err / ratio, (se or 0.0) / slope) if ratio and math.isfinite(err) else float("nan")
+                out[f"eta_{k}_ratio"], out[f"eta_{k}_ratio_stderr"] = eta, abs(eta) * rel
+                per_layer.append(f"{k} {eta:.3g} +- {abs(eta) * rel:.2g}")
+        if ws.samples < 2:
+            notes.append("one start-up: no error bar on the steady wall stress (its thermal noise is correlated "
+                         "over the whole steady part); use --replicas")
+        elif abs(ratio - 1.0) > 0.05 + 3.0 * err:
+            notes.append(f"steady wall stress {ratio:.3g} +- {err:.2g} x the exact two-layer stress (bottom wall "
+                         f"{ws.bottom / model.tau:.3g}, top {ws.top / model.tau:.3g}): the layers' steady viscosities "
+                         f"by stress / slope are " + (", ".join(per_layer) or "unknown") + " x their targets")
+
+    def _packing(self, out: dict, notes: list, rundirs: list[Path], rows: np.ndarray) -> None:
+        """Each layer's bulk particles per bin over the lattice's, second half of the shear (docs/coupling.md)."""
+        from multiscale.lammps_files import read_ave_chunk
+
+        info = self.setup.info
+        J, N, nx = info["interface_row"], info["rows"] - 1, info["nx"]
+        per = []
+        for r in rundirs:
+            path = r / "profile.dat"
+            if not path.exists():
+                continue
+            raw = read_ave_chunk(path)
+            if len(raw["steps"]) < 2 or "Ncount" not in raw["columns"]:
+                continue
+            cols = raw["columns"]
+            row_of = np.rint(raw["data"][0, :, cols.index("Coord1")] / info["spacing"]).astype(int)
+            counts = raw["data"][len(raw["steps"]) // 2:, :, cols.index("Ncount")].mean(axis=0)
+            per.append((row_of, counts))
+        if not per:
+            return
+        row_of = per[0][0]
+        counts = np.mean([c for _, c in per], axis=0)
+        # bulk: more than 3 rows from the interface plane (J - 1/2) and 2 from the layer's own wall row
+        bulk = {"lower": (row_of >= 2) & (row_of <= J - 4), "upper": (row_of >= J + 3) & (row_of <= N - 2)}
+        out["particles_per_bin"] = counts
+        for k, mask in bulk.items():
+            if mask.sum() < 2:
+                continue
+            p, e = packing(counts, nx, mask)
+            out[f"packing_{k}"], out[f"packing_{k}_stderr"] = p, e
+            out["units"][f"packing_{k}"] = "bulk particles per bin over the lattice's nx"
+            if abs(p - 1.0) > 0.03:
+                notes.append(f"the {k} layer's bulk is packed {p:.3g} x its lattice (interface and wall depletion "
+                             "zones squeeze it): its calibrated viscosity is for the lattice's packing")
+
     def _layered(self, res: ViscometerResult, rundirs: list[Path]) -> LayeredResult:
         st = self.setup
         info = st.info
@@ -291,6 +367,8 @@ class LayeredViscometer(Viscometer):
                 per = [read_segments(r, st)[0] for r in rundirs]
                 out["transient_rms_replicas"] = [transient_rms(fr["u"][:len(res.t)] / U0, u_exact) for fr in per
                                                  if len(fr["t"]) >= len(res.t)]
+            self._steady_stress(out, notes, model, rundirs)
+        self._packing(out, notes, rundirs, rows)
         comps = [self._composition(r, h, info["length"]) for r in rundirs]
         comps = [c for c in comps if c is not None]
         if comps:
