@@ -209,6 +209,35 @@ def test_multiprocessing_backend_gives_identical_results():
     assert np.allclose(s.results.G_inf_err, p.results.G_inf_err, equal_nan=True)
 
 
+def test_multiprocessing_workers_do_not_inherit_a_held_lock():
+    """A lock held by another thread at the moment the workers start (here tqdm's, which every progress bar
+    takes and tqdm's monitor thread holds now and then) must not reach the workers: forked workers would wait
+    on it forever (the suite hung so once).  The run happens in a child process so a regression fails, not hangs."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = """
+import sys, threading, time
+sys.path.insert(0, %r)
+from tqdm import tqdm
+from _analysis_helpers import ideal_gas
+from multiscale.analysis import KirkwoodBuff
+lock, held = tqdm.get_lock(), threading.Event()
+def hold():
+    with lock:
+        held.set()
+        time.sleep(2.0)
+threading.Thread(target=hold, daemon=True).start()
+held.wait()
+u = ideal_gas(n=200, frames=8, box=20.0, seed=6)
+r = KirkwoodBuff([u.atoms], nbins=20, n_blocks=2).run(backend="multiprocessing", n_workers=2)
+print("ok", int(r.results.frame_counts.sum()))
+""" % str(Path(__file__).parent)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.startswith("ok"), (p.returncode, p.stdout, p.stderr[-1500:])
+
+
 def test_chunked_histogram_matches_full_matrix():
     from MDAnalysis.lib.distances import distance_array, self_distance_array
 

@@ -56,11 +56,19 @@ def _final_h5(out: Path):
 def test_interrupt_mid_run_saves_the_partial_profiles(sig, tmp_path):
     out = tmp_path / "out"
     proc, scratch = _start([*LONG_RUN, "--out", str(out)], tmp_path)
-    time.sleep(3.0)                     # well into the shear stage (equilibration is ~1 s of LAMMPS)
+    # signal once the shear stage has written profiles (not after a fixed sleep: a child that is still
+    # importing or thermalising is a different test), then a little later so a few frames exist
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120 and proc.poll() is None and not any(
+            p.stat().st_size > 0 for p in scratch.glob("*/replica_0/profile.dat")):
+        time.sleep(0.05)
+    time.sleep(1.0)
     assert proc.poll() is None, "the run ended before the signal: make LONG_RUN longer"
+    t_signal = time.monotonic() - t0
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)   # the process ends by itself (TimeoutExpired otherwise)
-    assert proc.returncode == 130, (proc.returncode, stderr)
+    assert proc.returncode == 130, (proc.returncode, stderr, f"signal at {t_signal:.1f} s, ended at "
+                                    f"{time.monotonic() - t0:.1f} s", stdout[-500:])
     assert "Traceback" not in stderr
     lines = stderr.strip().splitlines()
     assert lines[0] == "multiscale: interrupted"

@@ -16,6 +16,7 @@ import math
 import numbers
 
 import numpy as np
+from MDAnalysis.analysis.backends import BackendMultiprocessing
 
 from ..errors import BudgetError, ParameterError, SelectionError
 
@@ -105,13 +106,38 @@ def check_memory(predicted_bytes, budget, what):
     return predicted_bytes
 
 
+class _ForkserverMultiprocessing(BackendMultiprocessing):
+    """MDAnalysis' multiprocessing backend with workers started by a fork server.
+
+    The builtin backend forks the calling process, threads and all: a lock
+    that another thread (a progress bar's monitor, an I/O thread) held at the
+    fork stays held in the child, which then waits forever (seen in the test
+    suite: a forked worker blocked on a futex with its parent in ``Pool.map``).
+    Fork-server workers are forked from a clean single-threaded server.
+    """
+
+    def apply(self, func, computations):
+        import multiprocessing
+
+        with multiprocessing.get_context("forkserver").Pool(processes=self.n_workers) as pool:
+            return pool.map(func, computations)
+
+
 class CheckedFrames:
     """Mixin for ``AnalysisBase`` subclasses: typed errors for bad ``start/stop/step``.
 
     MDAnalysis raises a bare ``ValueError`` for ``step=0`` or non-integers;
     this turns them into :class:`~multiscale.errors.ParameterError` before
     any frame is read, and refuses a selection that holds no frame.
+    ``backend="multiprocessing"`` runs its workers from a fork server
+    (:class:`_ForkserverMultiprocessing`).
     """
+
+    def _configure_backend(self, backend, n_workers, unsupported_backend=False):
+        chosen = super()._configure_backend(backend, n_workers, unsupported_backend)
+        if type(chosen) is BackendMultiprocessing:
+            return _ForkserverMultiprocessing(n_workers=chosen.n_workers)
+        return chosen
 
     def _define_run_frames(self, trajectory, start=None, stop=None, step=None, frames=None):
         for name, v in (("start", start), ("stop", stop)):
