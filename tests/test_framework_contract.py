@@ -128,6 +128,31 @@ def test_estimate_is_a_pure_function_of_the_frames():
     assert (a.nu_fit, a.nu_half) == (b.nu_fit, b.nu_half)
 
 
+def test_the_not_converged_note_names_only_the_condition_that_failed():
+    """A run long enough but imprecise is told to add replicas, not to run longer (the layered reference
+    cell read "t* reached 1.57 (need 0.54)" beside its real reason), and a short precise one the opposite."""
+    from multiscale.watchdog import Limits
+
+    d, U0, nu = 1e-3, 1e-3, 1e-6
+    pl = plan([Criterion("x", 1e-3, "test")], steps_for=lambda dt: 1, particles=1)
+    y = np.linspace(0, 1, 21)
+
+    def run(t_end, tolerance):
+        st = Setup(scene_for=lambda seed: None, plan=pl, gap=d, wall_speed=U0, y_moving=d, limits=Limits())
+        t = np.linspace(0.01, t_end, 200) * d * d / nu
+        u = U0 * couette.velocity(t[:, None] * nu / d ** 2, y[None, :])
+        u = u + np.random.default_rng(1).normal(0.0, 0.02 * U0, u.shape)
+        return estimate([{"t": t, "y_star": y, "u": u, "rho": np.ones_like(u)}], st, tolerance=tolerance)
+
+    imprecise = run(1.0, tolerance=1e-6)
+    [note] = [n for n in imprecise.notes if n.startswith("not converged")]
+    assert "more replicas" in note and "t* reached" not in note
+    short = run(0.1, tolerance=0.5)
+    [note] = [n for n in short.notes if n.startswith("not converged")]
+    assert "t* reached" in note and "replicas" not in note
+    assert run(1.0, tolerance=0.5).converged
+
+
 def test_a_second_run_gives_the_same_numbers(tmp_path):
     visc = ms.Viscometer(ms.generic("oil", framework="sph"), duration=0.3, adaptive=False)
     r1, r2 = visc.run(), visc.run()

@@ -200,10 +200,13 @@ def estimate(frames: list[Frames], setup: Setup, *, tolerance: float | None = No
         out.slip_top, out.slip_bottom = slip.slip_top, slip.slip_bottom
     else:
         out.notes.append(f"run ended at t* = {fo[-1]:.2f} < {0.8 * st.steady_fourier:.2g}: no steady part for the slip")
-    out.converged = bool(fo[-1] >= st.steady_fourier * 0.95 and out.nu_fit_stderr < tol * out.nu_fit
-                         and status == "completed")
+    long_enough = bool(fo[-1] >= st.steady_fourier * 0.95)
+    precise = bool(out.nu_fit_stderr < tol * out.nu_fit)
+    out.converged = long_enough and precise and status == "completed"
     if not out.converged and status == "completed":
-        out.notes.append(f"not converged: t* reached {fo[-1]:.2f} (need {st.steady_fourier}), "
-                         f"stderr/nu = {out.nu_fit_stderr / out.nu_fit:.3g} (tolerance {tol}); "
-                         "rerun with a longer --duration or more replicas")
+        why = ([] if long_enough else [f"t* reached {fo[-1]:.2f} (need {st.steady_fourier:.3g}): rerun with a "
+                                       "longer --duration"])
+        why += ([] if precise else [f"stderr/nu = {out.nu_fit_stderr / out.nu_fit:.3g} (tolerance {tol:g}): "
+                                    "rerun with more replicas"])
+        out.notes.append("not converged: " + "; ".join(why))
     return out
