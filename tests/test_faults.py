@@ -41,7 +41,13 @@ def _start(argv, tmp_path):
     scratch.mkdir(exist_ok=True)
     env = dict(os.environ, PYTHONPATH=str(ROOT), TMPDIR=str(scratch), PYTHONUNBUFFERED="1")
     env.pop("MULTISCALE_DEBUG", None)
-    proc = subprocess.Popen([sys.executable, "-m", "multiscale", *argv], cwd=tmp_path, env=env,
+    # The CLI keeps an inherited "SIGINT ignored", as POSIX programs do (nohup; a script's `cmd &` without job
+    # control ignores SIGINT in cmd), and Python then installs no Ctrl-C handler.  A suite started that way
+    # passed that to the child, which ran to the end after the signal (SIGTERM unaffected).  The child is
+    # given the handler an interactive shell gives, then runs the CLI as `python -m multiscale` would.
+    launcher = ("import signal, runpy, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                "sys.argv = ['multiscale', *sys.argv[1:]]; runpy.run_module('multiscale', run_name='__main__')")
+    proc = subprocess.Popen([sys.executable, "-c", launcher, *argv], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()      # the plan is printed before LAMMPS starts
     assert line.startswith("plan: "), (line, proc.stderr.read() if proc.poll() is not None else "")

@@ -57,7 +57,7 @@ def misfit(m: dict, s0_target: float, gamma_target: float | None) -> dict:
 
 
 def verdict(mis: dict, err: dict, tol: dict, confidence: float = 1.5) -> str:
-    """``'pass'``, ``'fail'`` or ``'more'`` (sample more) from relative misfits and their errors.
+    r"""``'pass'``, ``'fail'`` or ``'more'`` (sample more) from relative misfits and their errors.
 
     Parameters
     ----------

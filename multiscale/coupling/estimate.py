@@ -1,4 +1,4 @@
-"""Estimators of the layered viscometer: interface velocity, slopes, slip, temperatures, heat flow.
+r"""Estimators of the layered viscometer: interface velocity, slopes, slip, temperatures, heat flow.
 
 Everything here works on arrays already read from a run (no LAMMPS):
 
