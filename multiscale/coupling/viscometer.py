@@ -252,7 +252,7 @@ class LayeredViscometer(Viscometer):
                    wall_stress_top=ws.top, wall_stress_top_stderr=ws.top_stderr,
                    wall_stress_ratio=ratio, wall_stress_ratio_stderr=err)
         out["units"].update(wall_stress="Pa", wall_stress_exact="Pa", wall_stress_ratio="fraction of the exact",
-                            eta_lower_ratio="fraction of the lower fluid's target", 
+                            eta_lower_ratio="fraction of the lower fluid's target",
                             eta_upper_ratio="fraction of the upper fluid's target")
         per_layer = []
         for k in ("lower", "upper"):
@@ -271,7 +271,7 @@ class LayeredViscometer(Viscometer):
                          f"{ws.bottom / model.tau:.3g}, top {ws.top / model.tau:.3g}): the layers' steady viscosities "
                          f"by stress / slope are " + (", ".join(per_layer) or "unknown") + " x their targets")
 
-    def _packing(self, out: dict, notes: list, rundirs: list[Path], rows: np.ndarray) -> None:
+    def _packing(self, out: dict, notes: list, rundirs: list[Path]) -> None:
         """Each layer's bulk particles per bin over the lattice's, second half of the shear (docs/coupling.md)."""
         from multiscale.lammps_files import read_ave_chunk
 
@@ -368,7 +368,7 @@ class LayeredViscometer(Viscometer):
                 out["transient_rms_replicas"] = [transient_rms(fr["u"][:len(res.t)] / U0, u_exact) for fr in per
                                                  if len(fr["t"]) >= len(res.t)]
             self._steady_stress(out, notes, model, rundirs)
-        self._packing(out, notes, rundirs, rows)
+        self._packing(out, notes, rundirs)
         comps = [self._composition(r, h, info["length"]) for r in rundirs]
         comps = [c for c in comps if c is not None]
         if comps:
