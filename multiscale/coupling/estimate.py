@@ -97,14 +97,19 @@ def transient_rms(u_star: np.ndarray, u_exact: np.ndarray) -> float:
     return float(np.sqrt(np.mean(diff ** 2))) if diff.size else float("nan")
 
 
+def _masked_mean(values, mask) -> tuple[float, float]:
+    """Mean and standard error of the finite *values* in *mask* (NaN error for one value)."""
+    v = np.asarray(values, float)[np.asarray(mask, bool)]
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return float("nan"), float("nan")
+    err = float(np.std(v, ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
+    return float(np.mean(v)), err
+
+
 def layer_temperature(y, temperature, mask) -> tuple[float, float]:
     """Mean and standard error of the binned temperature over the bins in *mask*."""
-    t = np.asarray(temperature, float)[np.asarray(mask, bool)]
-    t = t[np.isfinite(t)]
-    if not t.size:
-        return float("nan"), float("nan")
-    err = float(np.std(t, ddof=1) / np.sqrt(t.size)) if t.size > 1 else float("nan")
-    return float(np.mean(t)), err
+    return _masked_mean(temperature, mask)
 
 
 @dataclass(frozen=True)
@@ -117,17 +122,20 @@ class WallStress:
     top_stderr: float
     samples: int          # independent start-ups (replicas) behind each figure; 1: no error bars
 
+    def _weights(self) -> list[float]:
+        return [1.0 / e ** 2 if e > 0 and np.isfinite(e) else 0.0 for e in (self.bottom_stderr, self.top_stderr)]
+
     @property
     def value(self) -> float:
-        w = [1.0 / e ** 2 if e > 0 and np.isfinite(e) else 0.0 for e in (self.bottom_stderr, self.top_stderr)]
+        w = self._weights()
         if sum(w) == 0:
             return 0.5 * (self.bottom + self.top)
         return (w[0] * self.bottom + w[1] * self.top) / sum(w)
 
     @property
     def stderr(self) -> float:
-        w = [1.0 / e ** 2 for e in (self.bottom_stderr, self.top_stderr) if e > 0 and np.isfinite(e)]
-        return float(1.0 / np.sqrt(sum(w))) if w else float("nan")
+        total = sum(self._weights())
+        return float(1.0 / np.sqrt(total)) if total > 0 else float("nan")
 
 
 def _mean_and_error(per_run: list[np.ndarray]) -> tuple[float, float]:
@@ -175,9 +183,7 @@ def wall_stress(forces: list[np.ndarray], length: float, steady_step: float) -> 
 
 def packing(counts, nx: int, mask) -> tuple[float, float]:
     """Mean particles per bin over the lattice's *nx* in the bins of *mask*, with its standard error."""
-    c = np.asarray(counts, float)[np.asarray(mask, bool)]
-    c = c[np.isfinite(c)]
-    if not c.size or nx < 1:
+    if nx < 1:
         return float("nan"), float("nan")
-    err = float(np.std(c, ddof=1) / np.sqrt(c.size)) / nx if c.size > 1 else float("nan")
-    return float(np.mean(c)) / nx, err
+    mean, err = _masked_mean(counts, mask)
+    return mean / nx, err / nx
