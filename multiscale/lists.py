@@ -1,4 +1,5 @@
-"""The one parser of comma-separated lists on the command line (``--levels``, ``--frames``, ``--lags``, ...)."""
+"""The one parser of comma-separated lists on the command line (``--levels``, ``--frames``, ``--lags``, ...),
+and of comma-separated ``KEY=VALUE`` pairs (an inline fluid, a layer's region options)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from typing import Callable
 
 from multiscale.errors import ParameterError, shorten
 
-__all__ = ["parse_list", "MAX_ITEMS"]
+__all__ = ["parse_list", "parse_pairs", "MAX_ITEMS"]
 
 #: longest list accepted (a million-point grid is refused before anything is planned)
 MAX_ITEMS = 10_000
@@ -59,4 +60,27 @@ def parse_list(text: str, what: str, *, kind: Callable = float, low: float | Non
         out.append(v)
     if unique and len(set(out)) != len(out):
         raise ParameterError(f"{what} {shorten(repr(text), 60)}: repeated value; list each value once")
+    return out
+
+
+def parse_pairs(text: str, what: str, *, example: str = "key=value,key=value") -> dict[str, str]:
+    """``"a=1,b=x"`` -> ``{"a": "1", "b": "x"}`` (values stay text: the caller's schema converts them).
+
+    ParameterError naming *what* on an item without ``=``, an empty key or a repeated key.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ParameterError(f"{what} must be text like {example}")
+    items = [x.strip() for x in text.split(",")]
+    if len(items) > MAX_ITEMS:
+        raise ParameterError(f"{what}: {len(items)} items, more than {MAX_ITEMS}")
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise ParameterError(f"{what} {shorten(repr(text), 60)}: {shorten(repr(item), 30)} is not KEY=VALUE; "
+                                 f"write {example}")
+        if key in out:
+            raise ParameterError(f"{what}: {shorten(repr(key), 30)} is given twice")
+        out[key] = value
     return out

@@ -221,8 +221,9 @@ def _cmd_viscometer(args) -> int:
         from multiscale.coupling.cli import run_layered
 
         return run_layered(args)
-    if getattr(args, "lower", None) or getattr(args, "upper", None):
-        raise InputError("--lower/--upper belong to 'multiscale viscometer layered'; a single-framework cell takes --fluid")
+    if any(getattr(args, k, None) for k in ("lower", "upper", "lower_options", "upper_options")):
+        raise InputError("--lower/--upper (and their --*-options) belong to 'multiscale viscometer layered'; a "
+                         "single-framework cell takes --fluid")
     for flag, target in (("--out", args.out), ("--export", args.export)):
         if target and Path(target).exists() and not Path(target).is_dir():
             raise InputError(f"{flag} {target} is an existing file, not a directory; give a directory path")

@@ -111,23 +111,78 @@ def test_sph_layer_q1_is_the_model_corrected_by_the_measured_precompression_fact
     assert precompression_factor(0.05) == pytest.approx(1.089, rel=0.03)
 
 
+def test_newtonian_sph_layer_renders_mu_from_nu_less_the_stabiliser():
+    """viscosity = newtonian: gradient correction, q1 = the stabiliser, mu / rho0 + the stabiliser's calibrated
+    part = the fluid's nu; the default layer keeps the artificial route (no *VISCOSITY_NEWTON)."""
+    from multiscale import viscosity_model as vm
+    from multiscale.frameworks.sph import viscosity_model
+    from multiscale.frameworks.sph_ulsph import STABILISER_Q1, newtonian_mu
+
+    for upper in ("sph:water", "sph:density=997.05,viscosity=5.4e-6"):
+        lo, up = _layers("dpd:water", upper)
+        default = build_setup(lo, up).scene_for(1).render()
+        assert "*VISCOSITY_NEWTON" not in default and "*GRADIENT_CORRECTION" not in default
+        st = build_setup(lo, up, region_options={"upper": {"viscosity": "newtonian"}})
+        deck = st.scene_for(1).render()
+        sph = st.info["regions"]["upper"]["params_si"]
+        line = next(x for x in deck.splitlines() if x.startswith("pair_coeff 2 2 smd/ulsph"))
+        words = line.split()
+        mu = float(words[words.index("*VISCOSITY_NEWTON") + 1])
+        q1 = float(words[words.index("*COMMON") + 3])
+        assert q1 == STABILISER_Q1 and "*GRADIENT_CORRECTION" in deck
+        art = vm.predict(viscosity_model(2), q1, sph["c0"], st.info["spacing"])
+        assert mu / up.params["density"] + art == pytest.approx(up.fluid.kinematic_viscosity, rel=1e-9)
+        assert 0.02 < art / up.fluid.kinematic_viscosity < 0.05 or upper != "sph:water"  # the stabiliser is small
+    with pytest.raises(ParameterError, match="stabilising"):
+        newtonian_mu(1e-9, 997.0, 0.0622, 5e-5, viscosity_model(2))
+    with pytest.raises(ParameterError, match="unknown sph region option"):
+        build_setup(lo, up, region_options={"upper": {"kernel": 2.0}})
+
+
+def test_sph_encoding_with_a_newtonian_viscosity_predicts_mu_over_rho_plus_its_q1_part():
+    from multiscale import viscosity_model as vm
+    from multiscale.frameworks.sph import viscosity_model
+
+    p = {"density": 1000.0, "c0": 0.1, "q1": 0.05, "spacing": 5e-5}
+    plain = ms.generic("water", framework="sph", params=p)
+    newt = ms.generic("water", framework="sph", params={**p, "viscosity_newtonian": 1e-3})
+    assert plain.nu_predicted == pytest.approx(vm.predict(viscosity_model(2), 0.05, 0.1, 5e-5), rel=1e-12)
+    assert newt.nu_predicted - plain.nu_predicted == pytest.approx(1e-6, rel=1e-12)
+    deck = Viscometer(newt, preset="quick").setup.scene_for(1).render()
+    assert "*VISCOSITY_NEWTON 0.001 *END" in deck and "*GRADIENT_CORRECTION" in deck
+    with pytest.raises(ParameterError, match="viscosity_newtonian"):
+        ms.generic("water", framework="sph", params={**p, "viscosity_newtonian": -1.0})
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("route", ["artificial", "newtonian"])
 @pytest.mark.parametrize("upper, speed", [("sph:water", 1.0), ("sph:density=997.05,viscosity=5.4e-6", 0.5)])
-def test_sph_layer_parameters_read_their_viscosity_alone_in_the_sph_cell(upper, speed):
-    """The layer's (c0, q1, h, E, s) in the ordinary SPH cell: nu_fit within 3 % of the fluid's nu.
+def test_sph_layer_parameters_read_their_viscosity_alone_in_the_sph_cell(upper, speed, route):
+    """The layer's (c0, q1, h, E, s, and mu for the Newtonian route) in the ordinary SPH cell: nu_fit within 3 %
+    of the fluid's nu.
 
     The viscous layer runs at half the layered U0: at the full U0 (tau/P = 0.15 at the layer's 0.22 Pa)
-    the SPH cell's own walls let go of the fluid during the start-up (its first row fell to 0.39 U0,
-    nu_fit 0.68-0.73 x, measured), which the layered cell's SPH rows do not (first row >= U0, 16 replicas).
+    the SPH cell's own walls let go of the artificial-viscosity fluid during the start-up (its first row fell
+    to 0.39 U0, nu_fit 0.68-0.73 x, measured), which the layered cell's SPH rows do not (first row >= U0,
+    16 replicas); the Newtonian one read 1.072 x there.  The Newtonian route is held to 5 % by both the
+    profile fit and the wall stress: measured nu_fit / nu_stress 0.993 / 0.973 (water), 1.039 / 0.970 (the
+    viscous layer at U0/2), against the artificial route's 0.980 / 0.981 and 0.982 / 0.961.
     """
     lo, up = _layers("dpd:water", upper)
-    st = build_setup(lo, up, preset_name="reference")
+    st = build_setup(lo, up, preset_name="reference", region_options={"upper": {"viscosity": route}})
     sph = st.info["regions"]["upper"]["params_si"]
-    enc = ms.generic(up.fluid, framework="sph", params={
-        "density": up.params["density"], "c0": sph["c0"], "q1": sph["q1"], "spacing": st.info["spacing"],
-        "kernel_radius": sph["kernel_radius"], "contact_stiffness": sph["contact_stiffness"]})
+    params = {"density": up.params["density"], "c0": sph["c0"], "q1": sph["q1"], "spacing": st.info["spacing"],
+              "kernel_radius": sph["kernel_radius"], "contact_stiffness": sph["contact_stiffness"]}
+    if route == "newtonian":
+        params["viscosity_newtonian"] = sph["viscosity_newtonian"]
+    enc = ms.generic(up.fluid, framework="sph", params=params)
     res = Viscometer(enc, wall_speed=speed * st.wall_speed, precompression=sph["precompression"]).run()
-    assert res.nu_fit / up.fluid.kinematic_viscosity == pytest.approx(1.0, abs=0.03)
+    nu = up.fluid.kinematic_viscosity
+    if route == "artificial":
+        assert res.nu_fit / nu == pytest.approx(1.0, abs=0.03)
+    else:
+        assert res.nu_fit / nu == pytest.approx(1.0, abs=0.05)
+        assert res.as_dict()["nu_stress"] / nu == pytest.approx(1.0, abs=0.05)
 
 
 # ------------------------------------------------------------ estimators
@@ -191,6 +246,13 @@ def test_packing_is_bulk_particles_per_bin_over_the_lattice():
     (["--lower", "dpd:water", "--upper", "sph:water", "--split", "0.05"], "split"),
     (["--lower", "sph:water", "--upper", "sph:oil"], "thermal"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--replicas", "0"], "--replicas"),
+    (["--lower", "dpd:x=1", "--upper", "sph:water"], "inline fluid"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--upper-options", "viscosity=bogus"], "artificial, newtonian"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--upper-options", "stiff=1"], "unknown sph region option"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--upper-options", "viscosity"], "KEY=VALUE"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "a=5,a=6"], "twice"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "gamma=x"], "number"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "gamma=61"], "measured"),
 ])
 def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     rc = main(["viscometer", "layered", *argv, "--out", str(tmp_path / "out"), "--quiet"])

@@ -3,7 +3,9 @@
 ``FLUID`` is a name from ``forcefields/fluids.toml`` or an inline
 ``density=RHO,viscosity=NU`` (kg/m^3, m^2/s).  The viscometer's usual
 ``--preset``, ``--seed``, ``--replicas``, ``--np``, ``--dt``, ``--duration``,
-``--max-wall-time``, ``--out``, ``--export`` and ``--json`` apply.
+``--max-wall-time``, ``--out``, ``--export`` and ``--json`` apply; ``--lower-options`` /
+``--upper-options KEY=VALUE,...`` set a region's options, which its framework declares and checks
+(``Framework.REGION_OPTIONS``: ``viscosity=newtonian`` for an SPH layer, ``a=...,gamma=...`` for DPD).
 """
 
 from __future__ import annotations
@@ -20,6 +22,11 @@ def add_arguments(p) -> None:
     p.add_argument("--lower", metavar="FRAMEWORK:FLUID", help="layered: the layer on the wall at rest (e.g. dpd:water)")
     p.add_argument("--upper", metavar="FRAMEWORK:FLUID", help="layered: the layer under the moving wall (e.g. sph:water)")
     p.add_argument("--split", type=float, default=0.5, help="layered: lower-layer thickness / gap (default 0.5)")
+    p.add_argument("--lower-options", metavar="KEY=VALUE,...", default=None,
+                   help="layered: options of the lower region, checked by its framework (e.g. a=5,gamma=60 for dpd)")
+    p.add_argument("--upper-options", metavar="KEY=VALUE,...", default=None,
+                   help="layered: options of the upper region, checked by its framework (e.g. viscosity=newtonian "
+                        "for sph)")
 
 
 def parse_layer(text: str | None, flag: str):
@@ -28,6 +35,7 @@ def parse_layer(text: str | None, flag: str):
     from multiscale.errors import Error
     from multiscale.fluid import Fluid, load_fluid
     from multiscale.generic import generic
+    from multiscale.lists import parse_pairs
 
     if not text or ":" not in text:
         raise InputError(f"{flag} needs FRAMEWORK:FLUID (e.g. {flag} dpd:water or {flag} "
@@ -35,12 +43,16 @@ def parse_layer(text: str | None, flag: str):
     fw, fluid_spec = text.split(":", 1)
     if fw not in registry.names():
         raise InputError(f"{flag} {text}: unknown framework {fw!r}; use one of: {', '.join(registry.names())}")
+    kv = None
+    if "=" in fluid_spec:
+        try:
+            kv = parse_pairs(fluid_spec, f"{flag} {fw}:", example="density=RHO,viscosity=NU")
+        except Error as exc:
+            raise InputError(str(exc).splitlines()[0]) from None
+        if set(kv) - {"density", "viscosity", "name"} or not {"density", "viscosity"} <= set(kv):
+            raise InputError(f"{flag} {text}: an inline fluid is density=RHO,viscosity=NU (kg/m^3, m^2/s)")
     try:
-        if "=" in fluid_spec:
-            kv = dict(item.split("=", 1) for item in fluid_spec.split(","))
-            unknown = set(kv) - {"density", "viscosity", "name"}
-            if unknown or not {"density", "viscosity"} <= set(kv):
-                raise InputError(f"{flag} {text}: an inline fluid is density=RHO,viscosity=NU (kg/m^3, m^2/s)")
+        if kv is not None:
             fluid = Fluid(name=kv.get("name", "custom"), density=float(kv["density"]),
                           kinematic_viscosity=float(kv["viscosity"]))
         else:
@@ -50,6 +62,19 @@ def parse_layer(text: str | None, flag: str):
         raise InputError(f"{flag} {text}: density and viscosity must be numbers") from None
     except Error as exc:
         raise InputError(f"{flag} {text}: {str(exc).splitlines()[0]}") from None
+
+
+def region_options_from(args) -> dict:
+    """``--lower-options`` / ``--upper-options`` as ``{"lower": {...}, "upper": {...}}`` (text values: each
+    region's framework converts and checks them, ``Framework.region_options``)."""
+    from multiscale.lists import parse_pairs
+
+    out = {}
+    for key in ("lower", "upper"):
+        text = getattr(args, f"{key}_options", None)
+        if text is not None:
+            out[key] = parse_pairs(text, f"--{key}-options", example="viscosity=newtonian")
+    return out
 
 
 def run_layered(args) -> int:
@@ -63,7 +88,8 @@ def run_layered(args) -> int:
     if getattr(args, "fluid", None) or getattr(args, "params", None):
         raise InputError("viscometer layered takes --lower FRAMEWORK:FLUID --upper FRAMEWORK:FLUID, not --fluid/--params")
     lower, upper = parse_layer(args.lower, "--lower"), parse_layer(args.upper, "--upper")
-    visc = LayeredViscometer(lower, upper, split=args.split, preset=args.preset, seed=args.seed, np=args.np,
+    region_options = region_options_from(args)
+    visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset, seed=args.seed, np=args.np,
                              duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
                              replicas=getattr(args, "replicas", None), progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck

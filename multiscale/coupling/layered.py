@@ -190,7 +190,7 @@ def _region(enc, cell: Cell, options: dict) -> Region:
     if not hasattr(fw, "region"):
         raise ParameterError(f"framework {enc.framework!r} cannot fill a region of a layered scene "
                              "(it has no region() method)")
-    return fw.region(enc, cell, **options)
+    return fw.region(enc, cell, **fw.region_options(**options))
 
 
 def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duration=None, dt=None, np=1,

@@ -275,6 +275,8 @@ class Framework(abc.ABC):
     OPTIONS: Mapping[str, Spec] = {}
     #: options of the viscometer cell beyond the common ones (gap, wall speed, duration, ...)
     CELL_OPTIONS: Mapping[str, Spec] = {}
+    #: options of the region it fills in a composed (layered) scene, ``framework.region(enc, cell, **options)``
+    REGION_OPTIONS: Mapping[str, Spec] = {}
     #: its units
     units: UnitSystem = SI
     #: its cost model
@@ -302,6 +304,12 @@ class Framework(abc.ABC):
         """Viscometer-cell options validated against :attr:`CELL_OPTIONS` (unknown ones raise)."""
         given = {k: v for k, v in options.items() if v is not None}
         out = validate(given, self.CELL_OPTIONS, f"{self.name} viscometer option")
+        return {k: v for k, v in out.items() if k in given}
+
+    def region_options(self, **options: Any) -> dict:
+        """Options of its region in a composed scene, validated against :attr:`REGION_OPTIONS` (unknown ones raise)."""
+        given = {k: v for k, v in options.items() if v is not None}
+        out = validate(given, self.REGION_OPTIONS, f"{self.name} region option")
         return {k: v for k, v in out.items() if k in given}
 
     def ladder(self, **options) -> tuple:

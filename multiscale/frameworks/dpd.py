@@ -74,6 +74,14 @@ class DPD(Framework):
         "reversals": Spec("-", kind=int, low=1, low_inclusive=True, high=64, doc="start-ups (half periods) per replica"),
         "equilibration": Spec("tau", doc="time at rest before the first start-up (default: the preset's)"),
     }
+    #: its region in a layered scene (frameworks/dpd_region.py; preset defaults in forcefields/coupling/layered.toml)
+    REGION_OPTIONS = {
+        "a": Spec("kT/rc", doc="DPD repulsion of the layer (a measured 2D set: data/dpd_viscosity_2d.json)"),
+        "gamma": Spec("m/tau", doc="DPD friction of the layer (a measured 2D set)"),
+        "wall_repulsion": Spec("-", doc="DPD-wall a over the layer's a"),
+        "wall_friction": Spec("-", doc="DPD-wall gamma over the layer's gamma"),
+        "max_speed_over_sound": Spec("-", high=1.0, doc="wall-speed limit of the layer over its sound speed"),
+    }
     units = REDUCED
     # not re-measured on a DPD cell when written; replaced by what runs on this machine measure
     cost = CostModel(throughput=1.0e6, step_overhead=0.0, key="dpd")

@@ -73,6 +73,9 @@ class SPH(Framework):
         "q1": Spec("-", required=True, doc="linear artificial-viscosity coefficient"),
         "spacing": Spec("m", required=True, doc="initial particle spacing h (l0)"),
         "kernel_radius": Spec("m", default=None, doc="SPH kernel radius of one particle"),
+        "viscosity_newtonian": Spec("Pa s", default=None, low=0.0,
+                                    doc="physical dynamic viscosity mu (SMD *VISCOSITY_NEWTON with gradient "
+                                        "correction); q1 then only stabilises (frameworks/sph_ulsph.py)"),
         "contact_stiffness": Spec("Pa", default=None, doc="Hertz stiffness E of fluid-wall contacts"),
         "dt": Spec("s", default=None),
         "seed": Spec("-", default=None, kind=int, high=900000000),
@@ -109,6 +112,16 @@ class SPH(Framework):
         "salt": Spec("-", kind=str, doc="KIND:FRACTION, a second particle kind mixed into the fluid "
                      "(kinds: grain, thin)"),
         "wall_mesh": Spec("-", kind=str, doc="ASCII or binary STL surface back-mapped onto the bottom wall"),
+    }
+    #: its region in a layered scene (frameworks/sph_region.py; preset defaults in forcefields/coupling/layered.toml)
+    REGION_OPTIONS = {
+        "precompression": Spec("-", high=0.2, doc="fraction the layer is packed denser than rho0 (sets c0 from the "
+                                                  "neighbour's pressure)"),
+        "mach": Spec("-", high=0.3, doc="wall-speed limit U0/c0 of the layer"),
+        "contact_stiffness": Spec("Pa", doc="Hertz stiffness E of the layer's wall and interface contacts"),
+        "viscosity": Spec("-", kind=str, choices=("artificial", "newtonian"),
+                          doc="artificial (calibrated q1) or newtonian (physical mu, order-independent; "
+                              "frameworks/sph_ulsph.py)"),
     }
     units = SI
     # Particle-steps per second on one idle core (2-core x86_64, LAMMPS 2025.7.22 wheel), measured on the
@@ -284,6 +297,11 @@ class SPH(Framework):
         if p.get("kernel_radius") is None:
             p["kernel_radius"] = self.KERNEL_FACTOR * h
         nu = _vm.predict(model, q1, c0, h)
+        mu = p.get("viscosity_newtonian")
+        if mu is not None:   # Newtonian route: the physical part is an input, q1 adds its calibrated part
+            nu += float(mu) / float(p["density"])
+            model = {**model, "relation": f"nu = mu/rho0 + {_vm.describe(model)} (Newtonian SPH, "
+                                          "frameworks/sph_ulsph.py)"}
         kf = p["kernel_radius"] / h
         if abs(kf - self.KERNEL_FACTOR) > 1e-9:
             # the model is calibrated at kernel radius 1.25 h.  A shorter support removes the pairs that carry
@@ -325,7 +343,7 @@ class SPH(Framework):
                                 f"model {_vm.describe(model).split(' (valid')[0]} ({model.get('source', 'theory')}): "
                                 "the predicted nu is an extrapolation; check it with multiscale viscometer")
         units = {"density": "kg/m^3", "c0": "m/s", "q1": "-", "spacing": "m", "kernel_radius": "m",
-                 "contact_stiffness": "Pa", "dt": "s", "seed": "-"}
+                 "viscosity_newtonian": "Pa s", "contact_stiffness": "Pa", "dt": "s", "seed": "-"}
         numerics = {"dimension": o["dimension"], "resolution": o["resolution"], "gap": d, "wall_speed": U0,
                     "mach": mach, "reynolds": re, "tait_exponent": TAIT_EXPONENT,
                     "tait_B": p["density"] * c0 ** 2 / TAIT_EXPONENT, "eq8_ratio": eq8}

@@ -17,6 +17,15 @@ corrected for the layer's precompression: the model was calibrated in the
 SPH cell at that cell's s (2 %), and the measured ν grows with s
 (:data:`PRECOMPRESSION_LADDER`, :func:`precompression_factor`; +11 % at the
 layer's 5 %), so ``q1 = q1_model(ν / f(s))``.
+
+With ``viscosity = "newtonian"`` the layer's viscosity is a physical input
+instead (:mod:`multiscale.frameworks.sph_ulsph`): SMD's Newtonian viscous
+stress with gradient correction, mu = rho0 (nu - C q1 c0 h) at the stabiliser
+q1 = 0.05.  Its viscosity does not depend on the fluid's order (the artificial
+route reads 1.34 x when the fluid is disordered by 0.2 h, the Newtonian one
+1.02 x), which matters beside a thermal region that agitates it; no
+precompression correction is applied (measured 1.003 x by the wall stress at
+the layer's s = 0.05, against the artificial route's 1.11).
 Mass per particle is rho h^2 (the fluid's mass density on the lattice);
 the SPH density variable reads rho (1 + s).
 """
@@ -27,11 +36,13 @@ import math
 
 from multiscale import viscosity_model as _vm
 from multiscale.errors import ParameterError
+from multiscale.frameworks.sph_ulsph import STABILISER_Q1, newtonian_mu, ulsph_term
 from multiscale.scene import PairTerm, Part
 
 __all__ = ["build_region", "DEFAULTS", "PRECOMPRESSION_LADDER", "precompression_factor"]
 
-DEFAULTS = {"precompression": 0.05, "mach": 0.1, "contact_stiffness": 1.0e9}
+DEFAULTS = {"precompression": 0.05, "mach": 0.1, "contact_stiffness": 1.0e9, "viscosity": "artificial"}
+VISCOSITY_ROUTES = ("artificial", "newtonian")
 TAIT_EXPONENT = 7
 KERNEL_FACTOR = 1.25
 #: nu_fit / model against the precompression s, measured in the quick SPH cell at the calibration's other
@@ -64,7 +75,7 @@ def _f(x: float) -> str:
     return f"{x:.10g}"
 
 
-def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness=None):
+def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness=None, viscosity=None):
     """The SPH :class:`~multiscale.coupling.region.Region` of *enc* filling *cell* (SI units)."""
     from multiscale.coupling.region import Region
     from multiscale.frameworks.sph import viscosity_model
@@ -76,6 +87,9 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     s = float(precompression if precompression is not None else DEFAULTS["precompression"])
     ma = float(mach if mach is not None else DEFAULTS["mach"])
     E = float(contact_stiffness or enc.params.get("contact_stiffness") or DEFAULTS["contact_stiffness"])
+    route = str(viscosity or DEFAULTS["viscosity"])
+    if route not in VISCOSITY_ROUTES:
+        raise ParameterError(f"SPH region viscosity must be one of {', '.join(VISCOSITY_ROUTES)}, got {route!r}")
     if not 0 < s <= 0.2:
         raise ParameterError(f"precompression must be in (0, 0.2], got {s:g}")
     rho = float(enc.params["density"])
@@ -85,16 +99,26 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     B = P / ((1.0 + s) ** TAIT_EXPONENT - 1.0)
     c0 = math.sqrt(TAIT_EXPONENT * B / rho)
     model = viscosity_model(2)
-    f_s = precompression_factor(s)
-    q1_model = _vm.invert_q1(model, nu, c0, h)
-    q1 = _vm.invert_q1(model, nu / f_s, c0, h)
     notes = []
+    if route == "newtonian":
+        q1 = q1_model = STABILISER_Q1
+        f_s = 1.0
+        mu = newtonian_mu(nu, rho, c0, h, model, q1)
+        what = (f"Newtonian viscosity mu = {mu:.4g} Pa s (nu minus the stabiliser q1 = {q1:g}'s calibrated part), "
+                "gradient correction")
+    else:
+        mu = None
+        f_s = precompression_factor(s)
+        q1_model = _vm.invert_q1(model, nu, c0, h)
+        q1 = _vm.invert_q1(model, nu / f_s, c0, h)
+        what = (f"artificial viscosity q1 = {q1:.3g} (viscosity model {q1_model:.3g} / {f_s:.3g}, the measured "
+                f"precompression factor at s = {s:g})")
     s_lo, s_hi = PRECOMPRESSION_LADDER[0][0], PRECOMPRESSION_LADDER[-1][0]
-    if not s_lo <= s <= s_hi:
+    if route == "artificial" and not s_lo <= s <= s_hi:
         notes.append(f"SPH precompression {s:g} is outside the measured ladder [{s_lo:g}, {s_hi:g}]: the "
                      f"precompression correction of q1 (x {1 / f_s:.3g}) is an extrapolation")
     lo, hi = (model.get("valid", {}).get("q1") or (None, None))
-    if lo is not None and not lo <= q1 <= hi:
+    if route == "artificial" and lo is not None and not lo <= q1 <= hi:
         notes.append(f"SPH q1 = {q1:.3g} is outside the viscosity model's calibrated range [{lo:g}, {hi:g}]: "
                      "the layer's nu is an extrapolation")
     kr = KERNEL_FACTOR * h
@@ -115,10 +139,7 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
         f"set group {g} diameter {_f(2 * kr)}",
         f"set group {g} smd/contact/radius {_f(r_contact)}"])]
     pair = [
-        PairTerm("smd/ulsph", "*DENSITY_CONTINUITY *VELOCITY_GRADIENT *NO_GRADIENT_CORRECTION",
-                 [(str(t), str(t), f"*COMMON {_f(rho)} {_f(c0)} {_f(q1)} 1.0 0.0 *EOS_TAIT 7 *END")],
-                 origin=f"{g}: SPH, Tait EOS + artificial viscosity q1 = {q1:.3g} (viscosity model {q1_model:.3g} / "
-                        f"{f_s:.3g}, the measured precompression factor at s = {s:g}), c0 = {c0:.3g} m/s"),
+        ulsph_term(str(t), rho, c0, q1, mu, origin=f"{g}: SPH, Tait EOS + {what}, c0 = {c0:.3g} m/s"),
         PairTerm("smd/hertz", "1.0", [(str(min(t, w)), str(max(t, w)), f"{E:.6g}  # SPH-wall Hertz contacts")],
                  origin=f"{g}: SPH-wall Hertz contacts, E = {E:.3g} Pa"),
     ]
@@ -131,6 +152,6 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
         origin=f"sph region ({name})", type=t, group=g, setup=setup, pair=pair, fixes=fixes, criteria=crit,
         density=rho, nu=nu, sets_pressure=False, pressure=P, kT=None, max_wall_speed=U_max,
         interface={"hertz": {"E": E}},
-        info={"c0": c0, "q1": q1, "q1_model": q1_model, "precompression_factor": f_s, "precompression": s,
+        info={"c0": c0, "q1": q1, "q1_model": q1_model, "viscosity_route": route, "viscosity_newtonian": mu, "precompression_factor": f_s, "precompression": s,
               "tait_B": B, "contact_stiffness": E, "kernel_radius": kr, "mach_limit": ma},
         n_particles=n_part, speed_limit=5.0 * U_max + 0.5 * c0, notes=notes)

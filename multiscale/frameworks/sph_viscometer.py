@@ -50,6 +50,7 @@ import tomllib
 from multiscale._paths import forcefields_dir
 from multiscale.errors import ParameterError, UnknownNameError
 from multiscale.scene import PairTerm, Part, Scene, Stage
+from multiscale.frameworks.sph_ulsph import ulsph_term
 from multiscale.timestep import Criterion, plan
 from multiscale.watchdog import Limits
 
@@ -355,9 +356,11 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
             f"set group fluid diameter {_f(2 * kr)}",
             f"set group walls diameter {_f(2 * r_contact)}",
             f"set group all smd/contact/radius {_f(r_contact)}"]))
-        sc.pair.append(PairTerm("smd/ulsph", "*DENSITY_CONTINUITY *VELOCITY_GRADIENT *NO_GRADIENT_CORRECTION",
-                                [("1", "1", f"*COMMON {_f(rho0)} {_f(c0)} {_f(q1)} 1.0 0.0 *EOS_TAIT 7 *END")],
-                                origin="fluid-fluid SPH, Tait EOS + artificial viscosity q1 (sph encoding)"))
+        mu = p.get("viscosity_newtonian")
+        sc.pair.append(ulsph_term("1", rho0, c0, q1, None if mu is None else float(mu), origin=(
+            "fluid-fluid SPH, Tait EOS + artificial viscosity q1 (sph encoding)" if mu is None else
+            f"fluid-fluid SPH, Tait EOS + Newtonian viscosity mu = {float(mu):.4g} Pa s, stabiliser q1 = {q1:g} "
+            "(sph encoding, frameworks/sph_ulsph.py)")))
         sc.pair.append(PairTerm("none", "", [("2*3", "2*3", "")], origin="walls do not interact with each other"))
         sc.pair.append(PairTerm("smd/hertz", "1.0", [("1", "2*3", f"{E:.6g}")],
                                 origin=f"fluid-wall Hertz contacts, E = {E:.3g} Pa (viscometer cell)"))
