@@ -99,7 +99,8 @@ def test_sph_layer_q1_is_the_model_corrected_by_the_measured_precompression_fact
     assert precompression_factor(s_cal) == pytest.approx(1.0, rel=1e-12)
     for upper in ("sph:water", "sph:density=997.05,viscosity=5.4e-6"):
         lo, up = _layers("dpd:water", upper)
-        sph = build_setup(lo, up, preset_name="reference").info["regions"]["upper"]["params_si"]
+        sph = build_setup(lo, up, preset_name="reference", region_options={"upper": {"viscosity": "artificial"}}
+                          ).info["regions"]["upper"]["params_si"]
         nu, s = up.fluid.kinematic_viscosity, sph["precompression"]
         model = viscosity_model(2)
         # the q1 that the calibrated model gives for nu / f(s), at the layer's own c0 and h
@@ -112,17 +113,18 @@ def test_sph_layer_q1_is_the_model_corrected_by_the_measured_precompression_fact
 
 
 def test_newtonian_sph_layer_renders_mu_from_nu_less_the_stabiliser():
-    """viscosity = newtonian: gradient correction, q1 = the stabiliser, mu / rho0 + the stabiliser's calibrated
-    part = the fluid's nu; the default layer keeps the artificial route (no *VISCOSITY_NEWTON)."""
+    """viscosity = newtonian (the preset's default): gradient correction, q1 = the stabiliser, mu / rho0 + the
+    stabiliser's calibrated part = the fluid's nu; viscosity = artificial has neither."""
     from multiscale import viscosity_model as vm
     from multiscale.frameworks.sph import viscosity_model
     from multiscale.frameworks.sph_ulsph import STABILISER_Q1, newtonian_mu
 
     for upper in ("sph:water", "sph:density=997.05,viscosity=5.4e-6"):
         lo, up = _layers("dpd:water", upper)
-        default = build_setup(lo, up).scene_for(1).render()
-        assert "*VISCOSITY_NEWTON" not in default and "*GRADIENT_CORRECTION" not in default
-        st = build_setup(lo, up, region_options={"upper": {"viscosity": "newtonian"}})
+        artificial = build_setup(lo, up, region_options={"upper": {"viscosity": "artificial"}}).scene_for(1).render()
+        assert "*VISCOSITY_NEWTON" not in artificial and "*GRADIENT_CORRECTION" not in artificial
+        st = build_setup(lo, up)
+        assert st.info["regions"]["upper"]["params_si"]["viscosity_route"] == "newtonian"
         deck = st.scene_for(1).render()
         sph = st.info["regions"]["upper"]["params_si"]
         line = next(x for x in deck.splitlines() if x.startswith("pair_coeff 2 2 smd/ulsph"))
@@ -137,6 +139,30 @@ def test_newtonian_sph_layer_renders_mu_from_nu_less_the_stabiliser():
         newtonian_mu(1e-9, 997.0, 0.0622, 5e-5, viscosity_model(2))
     with pytest.raises(ParameterError, match="unknown sph region option"):
         build_setup(lo, up, region_options={"upper": {"kernel": 2.0}})
+
+
+def test_dpd_room_leaves_beads_out_and_the_packing_note_suggests_it():
+    """room = K: K beads of the DPD layer's lattice fill deleted at random (the region's particle count follows);
+    the suggestion brings a bulk packed p x back to 1 x at fixed volume (16 replicas, docs/coupling.md sixth pass:
+    packing 1.066 of 528 beads -> 33, which read 1.005 when run)."""
+    from multiscale.coupling.region import suggested_room
+
+    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
+    base = build_setup(lo, up, preset_name="reference")
+    roomy = build_setup(lo, up, preset_name="reference", region_options={"lower": {"room": 33}})
+    n0 = base.info["regions"]["lower"]["n_particles"]
+    assert roomy.info["regions"]["lower"]["n_particles"] == n0 - 33 and roomy.n_particles == base.n_particles - 33
+    lines = [x for x in roomy.scene_for(1).render().splitlines() if x.startswith("delete_atoms")]
+    assert len(lines) == 1 and lines[0].startswith("delete_atoms random count 33 no lower NULL ")
+    assert not any(x.startswith("delete_atoms") for x in base.scene_for(1).render().splitlines())
+    assert suggested_room(n0, 1.066) == 33
+    assert suggested_room(n0 - 33, 1.0, 33) == 33 and suggested_room(n0, 0.99) == 0
+    # at fixed volume the bulk density scales with the count: the suggested count at packing p is n / p
+    for p in (1.02, 1.07, 1.15):
+        assert (n0 - suggested_room(n0, p)) * p == pytest.approx(n0, abs=p)
+    for bad in (-1, n0):
+        with pytest.raises(ParameterError, match="room"):
+            build_setup(lo, up, region_options={"lower": {"room": bad}})
 
 
 def test_sph_encoding_with_a_newtonian_viscosity_predicts_mu_over_rho_plus_its_q1_part():
@@ -344,7 +370,11 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
     assert Path(res.output).exists() and Path(res.plot_path).exists()
     assert res.layered["interface_velocity_exact"] == pytest.approx(res.layered["d1"] / res.gap, rel=1e-9)
     # bounds a broken coupling fails (measured values in docs/coupling.md)
-    assert res.layered["interface_mixing"] < 0.05          # the kinds stay apart
+    # the kinds stay apart: DPD beads above the interface plane; with the Newtonian SPH water layer 0.056 (16
+    # replicas, reference; 0.028 with the artificial one): the interface sits half a row higher (the first SPH row
+    # holds 22 DPD beads of 42, the third < 1, none beyond), no bead wanders into the SPH layer (no hard core: 3-5
+    # rows deep, docs/coupling.md)
+    assert res.layered["interface_mixing"] < 0.08
     assert abs(d["temperature_lower"] - 1) < 0.05          # the thermal layer stays at its kT
     assert d["temperature_upper"] < 0.05                   # the athermal layer stays cold
     assert d["heat_flow"] > 0                              # heat flows into the athermal layer
@@ -382,9 +412,11 @@ def same_fluid_reference():
 
 @pytest.fixture(scope="module")
 def two_fluids_reference():
-    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 16 replicas (~12-20 min)."""
+    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 16 replicas (~10-20 min), with
+    the DPD room the default run's packing note asks for: its DPD bulk read 1.066 x the lattice, and
+    ``suggested_room(528, 1.066)`` = 33 beads (docs/coupling.md, "Sixth pass": 1.005 x when run)."""
     lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
-    return LayeredViscometer(lo, up, preset="reference").run()
+    return LayeredViscometer(lo, up, preset="reference", region_options={"lower": {"room": 33}}).run()
 
 
 @pytest.mark.long
@@ -406,8 +438,9 @@ def test_acceptance_same_fluid_one_nu(same_fluid_reference):
 @pytest.mark.long
 @pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
 def test_acceptance_same_fluid_one_nu_by_the_steady_wall_stress(same_fluid_reference):
-    """Item 2 by the estimator that does not rest on the start-up: one fluid, tau = eta U0 / d (fifth pass:
-    1.29 +- 0.06 x, 4 replicas; third pass 1.33 x, 16 replicas)."""
+    """Item 2 by the estimator that does not rest on the start-up: one fluid, tau = eta U0 / d (sixth pass, the
+    Newtonian SPH layer: 1.002 +- 0.027 x, 16 replicas, so the 2-sigma margin is 0.056, just over 5 %; fifth
+    pass, the artificial one: 1.353 +- 0.030)."""
     L = same_fluid_reference.layered
     assert abs(L["wall_stress_ratio"] - 1) + 2 * L["wall_stress_ratio_stderr"] < 0.05
 
@@ -416,7 +449,7 @@ def test_acceptance_same_fluid_one_nu_by_the_steady_wall_stress(same_fluid_refer
 def test_acceptance_two_fluids_interface_velocity(two_fluids_reference):
     L = two_fluids_reference.layered
     assert L["slope_ratio_exact"] >= 5
-    # docs/coupling.md: 0.855 +- 0.010 against 0.870 (16 replicas, interface K)
+    # docs/coupling.md, sixth pass: 0.858 against 0.870 (16 replicas, Newtonian SPH, DPD room 33)
     assert L["interface_velocity"] == pytest.approx(L["interface_velocity_exact"], rel=0.05)
 
 

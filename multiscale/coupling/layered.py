@@ -380,7 +380,8 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
             "pressure": pressure, "coupling": coup, "split": split, "replicas": n_rep,
             "regions": {k: {"framework": encs[k].framework, "origin": r.origin, "density": r.density, "nu": r.nu,
                             "pressure": r.pressure, "kT": r.kT, "scales": r.scales, "params_si": r.info,
-                            "rows": list(geo[k]["rows"]), "type": r.type}
+                            "rows": list(geo[k]["rows"]), "type": r.type, "n_particles": r.n_particles,
+                            "room_option": r.room_option, "options": opts[k]}
                         for k, r in regions.items()},
             "exact": {k: v for k, v in model.metadata().items() if k != "units"},
             "thermal": next((k for k, r in regions.items() if r.kT is not None), None),

@@ -14,6 +14,8 @@ itself into it and states its scales in ``Region.scales``).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 from multiscale.scene import PairTerm, Part
@@ -112,8 +114,12 @@ class Region:
     info : dict
         Encoded parameters in SI, notes.
     n_particles : int
+        Particles the region holds.
     speed_limit : float
         Largest plausible particle speed (m/s), for the watchdog.
+    room_option : str or None
+        Name of its region option that leaves that many particles out of the lattice fill (the room a
+        depletion zone takes; the packing note suggests a value), None if it has none.
     """
 
     origin: str
@@ -135,3 +141,13 @@ class Region:
     n_particles: int = 0
     speed_limit: float = float("inf")
     notes: list = field(default_factory=list)
+    room_option: str | None = None
+
+
+def suggested_room(n_particles: int, packing: float, room: int = 0) -> int:
+    """Particles to leave out so that a layer of *n_particles* (after *room* were left out) packed *packing* x
+    its lattice in the bulk comes back to 1 x: the layer keeps its volume, so its bulk density scales with
+    its count, ``n_particles / packing`` particles fill it at the lattice's density."""
+    if not (packing > 0 and math.isfinite(packing)):
+        raise ValueError(f"packing must be a positive number, got {packing!r}")
+    return max(0, int(room) + int(round(n_particles * (1.0 - 1.0 / packing))))

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from multiscale.coupling.estimate import interface_fit, layer_temperature, packing, transient_rms, wall_stress
+from multiscale.coupling.region import suggested_room
 from multiscale.encoded import EncodedFluid
 from multiscale.errors import ParameterError
 from multiscale.frameworks.dpd_theory import KB
@@ -303,8 +304,16 @@ class LayeredViscometer(Viscometer):
             out[f"packing_{k}"], out[f"packing_{k}_stderr"] = p, e
             out["units"][f"packing_{k}"] = "bulk particles per bin over the lattice's nx"
             if abs(p - 1.0) > 0.03:
+                reg = info["regions"][k]
+                opt = reg.get("room_option")
+                fix = ""
+                if opt and p > 1.0:
+                    room = suggested_room(reg["n_particles"], p, int(reg.get("options", {}).get(opt) or 0))
+                    out[f"room_{k}_suggested"] = room
+                    out["units"][f"room_{k}_suggested"] = f"particles left out (region option {opt})"
+                    fix = f"; rerun with --{k}-options {opt}={room} to give them room"
                 notes.append(f"the {k} layer's bulk is packed {p:.3g} x its lattice (interface and wall depletion "
-                             "zones squeeze it): its calibrated viscosity is for the lattice's packing")
+                             f"zones squeeze it): its calibrated viscosity is for the lattice's packing{fix}")
 
     def _layered(self, res: ViscometerResult, rundirs: list[Path]) -> LayeredResult:
         st = self.setup

@@ -81,6 +81,9 @@ class DPD(Framework):
         "wall_repulsion": Spec("-", doc="DPD-wall a over the layer's a"),
         "wall_friction": Spec("-", doc="DPD-wall gamma over the layer's gamma"),
         "max_speed_over_sound": Spec("-", high=1.0, doc="wall-speed limit of the layer over its sound speed"),
+        "room": Spec("beads", kind=int, low=0, low_inclusive=True,
+                     doc="beads left out of the lattice fill (room for the interface and wall depletion zones; "
+                         "the packing note suggests it)"),
     }
     units = REDUCED
     # not re-measured on a DPD cell when written; replaced by what runs on this machine measure

@@ -56,7 +56,7 @@ def _f(x: float) -> str:
     return f"{x:.10g}"
 
 
-def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_friction=None, max_speed_over_sound=None):
+def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_friction=None, max_speed_over_sound=None, room=None):
     """The DPD :class:`~multiscale.coupling.region.Region` of *enc* filling *cell* (SI units)."""
     from multiscale.coupling.region import Region
 
@@ -87,12 +87,19 @@ def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_fri
     ylo, yhi = cell.y_range
     Lx = cell.length
     r_contact = 0.5 * h * math.sqrt(0.5)
+    n_lattice = int(round(Lx / h)) * cell.n_rows
+    room = int(room or 0)
+    if not 0 <= room <= n_lattice // 4:
+        raise ParameterError(f"DPD region room must be 0..{n_lattice // 4} beads (a quarter of its {n_lattice}), got {room}")
+    leave_out = ([f"delete_atoms random count {room} no {g} NULL {seed + 3} compress yes  # room for the depletion "
+                  f"zones: {room} of {n_lattice} beads left out at random (region option room)"] if room else [])
     setup = [Part(f"{g}: DPD beads on the lattice, rows {cell.rows[0]}..{cell.rows[1]}, m = rho h^2 "
                   f"(dpd region, {enc.fluid.name})", [
         f"lattice sq {_f(h)} origin 0.5 0.0 0.0",
         f"region {g}_rows block 0 {_f(Lx)} {_f(ylo)} {_f(yhi)} {_f(-0.5 * h)} {_f(0.5 * h)} units box",
         f"create_atoms {t} region {g}_rows",
         f"group {g} type {t}",
+        *leave_out,
         f"set group {g} volume {_f(h * h)}",
         f"set group {g} smd/mass/density {_f(rho)}  # mass rho h^2: the fluid's mass density",
         f"set group {g} diameter {_f(h)}",
@@ -116,7 +123,7 @@ def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_fri
         Criterion("dpd_dissipative", 0.5 / rate, f"0.5 m/(gamma 2pi/3) = 0.5/{rate:.3g} s^-1",
                   remedy="lower gamma (the layer's DPD friction)"),
     ]
-    n_part = int(round(Lx / h)) * cell.n_rows
+    n_part = n_lattice - room
     return Region(
         origin=f"dpd region ({enc.fluid.name})", type=t, group=g, setup=setup, pair=pair, fixes=fixes,
         criteria=criteria, density=rho, nu=nu, sets_pressure=True, pressure=P, kT=kT,
@@ -130,5 +137,5 @@ def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_fri
         info={"a": a, "gamma": gamma, "density_reduced": n, "nu_reduced": nu_hat, "pressure_reduced": p_hat,
               "calibration": cal.get("source", ""), "a_SI": a_si, "gamma_SI": g_si, "wall_repulsion": aw,
               "wall_friction": gw,
-              "rc": rc, "kT": kT, "T": T, "tau": tau},
-        n_particles=n_part, speed_limit=12.0 * v_th)
+              "rc": rc, "kT": kT, "T": T, "tau": tau, "room": room},
+        n_particles=n_part, speed_limit=12.0 * v_th, room_option="room")
