@@ -89,8 +89,8 @@ def run_layered(args) -> int:
         raise InputError("viscometer layered takes --lower FRAMEWORK:FLUID --upper FRAMEWORK:FLUID, not --fluid/--params")
     lower, upper = parse_layer(args.lower, "--lower"), parse_layer(args.upper, "--upper")
     region_options = region_options_from(args)
-    visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset, seed=args.seed, np=args.np,
-                             duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
+    visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset,
+                             seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
                              replicas=getattr(args, "replicas", None), progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck
 

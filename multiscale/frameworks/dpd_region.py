@@ -56,7 +56,8 @@ def _f(x: float) -> str:
     return f"{x:.10g}"
 
 
-def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_friction=None, max_speed_over_sound=None, room=None):
+def build_region(enc, cell, *, a=None, gamma=None, wall_repulsion=None, wall_friction=None, max_speed_over_sound=None,
+                 room=None):
     """The DPD :class:`~multiscale.coupling.region.Region` of *enc* filling *cell* (SI units)."""
     from multiscale.coupling.region import Region
 

@@ -1,6 +1,6 @@
 """An SPH layer of a composed 2D scene in SI units (``framework.region``).
 
-The layer is the SPH viscometer cell's fluid (``smd/ulsph``, Tait EOS,
+The layer is the SPH viscometer cell's fluid (``smd/ulsph``, Tait EOS, a Newtonian mu or an
 artificial viscosity q1; rigid wall rows touch it through ``smd/hertz``) on
 the scene's lattice.  It is athermal and adapts to its neighbour: packed
 ``precompression`` denser than rho0, its Tait pressure
@@ -11,14 +11,14 @@ pressure the scene asks it to hold, which fixes the sound speed
 
     c_0 = \\sqrt{7 P / (\\rho_0 ((1+s)^7 - 1))},
 
-and q1 follows from the calibrated viscosity model
+and, on the artificial route, q1 follows from the calibrated viscosity model
 (:func:`multiscale.frameworks.sph.viscosity_model`) for the fluid's ν,
 corrected for the layer's precompression: the model was calibrated in the
 SPH cell at that cell's s (2 %), and the measured ν grows with s
 (:data:`PRECOMPRESSION_LADDER`, :func:`precompression_factor`; +11 % at the
 layer's 5 %), so ``q1 = q1_model(ν / f(s))``.
 
-With ``viscosity = "newtonian"`` the layer's viscosity is a physical input
+With ``viscosity = "newtonian"`` (the default) the layer's viscosity is a physical input
 instead (:mod:`multiscale.frameworks.sph_ulsph`): SMD's Newtonian viscous
 stress with gradient correction, mu = rho0 (nu - C q1 c0 h) at the stabiliser
 q1 = 0.05.  Its viscosity does not depend on the fluid's order (the artificial
@@ -41,8 +41,7 @@ from multiscale.scene import PairTerm, Part
 
 __all__ = ["build_region", "DEFAULTS", "PRECOMPRESSION_LADDER", "precompression_factor"]
 
-DEFAULTS = {"precompression": 0.05, "mach": 0.1, "contact_stiffness": 1.0e9, "viscosity": "artificial"}
-VISCOSITY_ROUTES = ("artificial", "newtonian")
+DEFAULTS = {"precompression": 0.05, "mach": 0.1, "contact_stiffness": 1.0e9, "viscosity": "newtonian"}
 TAIT_EXPONENT = 7
 KERNEL_FACTOR = 1.25
 #: nu_fit / model against the precompression s, measured in the quick SPH cell at the calibration's other
@@ -87,9 +86,7 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     s = float(precompression if precompression is not None else DEFAULTS["precompression"])
     ma = float(mach if mach is not None else DEFAULTS["mach"])
     E = float(contact_stiffness or enc.params.get("contact_stiffness") or DEFAULTS["contact_stiffness"])
-    route = str(viscosity or DEFAULTS["viscosity"])
-    if route not in VISCOSITY_ROUTES:
-        raise ParameterError(f"SPH region viscosity must be one of {', '.join(VISCOSITY_ROUTES)}, got {route!r}")
+    route = str(viscosity or DEFAULTS["viscosity"])   # checked against SPH.REGION_OPTIONS by the scene
     if not 0 < s <= 0.2:
         raise ParameterError(f"precompression must be in (0, 0.2], got {s:g}")
     rho = float(enc.params["density"])
