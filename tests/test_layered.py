@@ -348,6 +348,18 @@ def test_exported_layered_deck_runs_with_plain_lmp(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
+def test_dpd_room_runs_in_lammps_and_the_layer_holds_fewer_beads(tmp_path):
+    """The room's delete_atoms runs before the first step: LAMMPS reports the beads it removed, the watchdog
+    (which stops a run that loses particles) counts from there, and the run completes."""
+    lo, up = _layers()
+    v = LayeredViscometer(lo, up, preset="smoke", region_options={"lower": {"room": 20}}, workdir=tmp_path)
+    v.run(plot=False)
+    log = (tmp_path / "replica_0" / "log.lammps").read_text()
+    lower = v.setup.info["regions"]["lower"]["n_particles"]     # the lower layer is created first
+    assert re.search(rf"Deleted 20 atoms, new total = {lower}\b", log), log[-3000:]
+    assert re.search(rf"with {v.setup.n_particles} atoms", log)
+
+
 # ------------------------------------------------------------- real runs
 @pytest.mark.slow
 def test_quick_layered_run_same_fluid(tmp_path, capsys):
