@@ -360,6 +360,31 @@ def test_dpd_room_runs_in_lammps_and_the_layer_holds_fewer_beads(tmp_path):
     assert re.search(rf"with {v.setup.n_particles} atoms", log)
 
 
+def test_room_probe_measures_the_packing_first_and_gives_the_room_it_names(tmp_path):
+    """room_probe: one start-up (seed + 7919) first; its packing and the room it implies are in the result, and
+    the replicas run with that room; a room set by the user is left alone (no probe)."""
+    from multiscale.coupling.region import suggested_room
+
+    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
+    v = LayeredViscometer(lo, up, preset="smoke", room_probe=True, workdir=tmp_path / "w")
+    n0 = v.setup.info["regions"]["lower"]["n_particles"]
+    res = v.run(plot=False)
+    L = res.layered
+    assert (tmp_path / "w" / "room_probe" / "replica_0" / "log.lammps").exists()
+    from multiscale.coupling.viscometer import PACKING_TOLERANCE
+
+    p = L["room_lower_probe_packing"]
+    assert L["room_lower"] == (suggested_room(n0, p) if p > 1 + PACKING_TOLERANCE else 0)
+    assert v.setup.info["regions"]["lower"]["n_particles"] == n0 - L["room_lower"]
+    assert any(n.startswith("room probe:") for n in res.notes)
+    fixed = LayeredViscometer(lo, up, preset="smoke", room_probe=True, region_options={"lower": {"room": 0}},
+                              workdir=tmp_path / "f")
+    fixed.run(plot=False)
+    assert not (tmp_path / "f" / "room_probe").exists() and fixed.room_probed == {}
+    with pytest.raises(ParameterError, match="room_probe"):
+        LayeredViscometer(lo, up, preset="smoke", room_probe="yes")
+
+
 # ------------------------------------------------------------- real runs
 @pytest.mark.slow
 def test_quick_layered_run_same_fluid(tmp_path, capsys):
@@ -395,6 +420,18 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
         assert 0.8 < L[f"packing_{k}"] < 1.25, (k, L[f"packing_{k}"])   # measured 1.05-1.11
     # the quick cell ends at the exact steady time: no steady part for the wall stress, and it says so
     assert "wall_stress" not in L and any("no steady wall stress" in n for n in d["notes"])
+
+
+@pytest.mark.slow
+def test_room_probe_brings_a_squeezed_dpd_layer_back_to_its_lattice_density():
+    """Two fluids (eta ratio 6), quick cell: the viscous SPH layer keeps the interface zone open and the DPD bulk
+    reads 1.077 x its lattice in the probe (room 19 of 264), the start-up with that room 0.987 x (measured;
+    reference cell, 16 replicas: 1.066 -> 1.005 with room 33, docs/coupling.md sixth pass)."""
+    lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
+    v = LayeredViscometer(lo, up, preset="quick", room_probe=True)
+    L = v.run(plot=False).layered
+    assert L["room_lower_probe_packing"] > 1.03 and L["room_lower"] > 0
+    assert abs(L["packing_lower"] - 1) < 0.5 * abs(L["room_lower_probe_packing"] - 1)
 
 
 @pytest.mark.slow

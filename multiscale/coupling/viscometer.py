@@ -40,6 +40,8 @@ LAYERED_KEYS = ("interface_velocity", "interface_velocity_exact", "slope_ratio",
 
 
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
+#: a layer's bulk packing this far from its lattice's is noted (and, with a room option, given room)
+PACKING_TOLERANCE = 0.03
 
 
 class _Scene:
@@ -149,6 +151,13 @@ class LayeredViscometer(Viscometer):
         Independent start-ups (seeds ``seed``, ``seed + 1``, ...), each re-thermalised and re-sheared; the
         profiles, steady estimators, temperatures and heat flow are averaged over them and their spread is the
         error bar (default: the preset's ``replicas``).
+    room_probe : bool, optional
+        Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing under
+        shear, and give a layer whose framework offers a room option (``Region.room_option``) and which is packed
+        more than 3 % above its lattice the room that brings it back (:func:`~multiscale.coupling.region.
+        suggested_room`), unless that option is set; default the preset's ``room_probe`` (on in ``reference``).
+        The depletion zones depend on the neighbour under shear (docs/coupling.md, sixth pass), so the room is
+        measured, not predicted.
     seed, np, duration, dt, max_wall_time, workdir, progress, frames
         As for :class:`~multiscale.viscometer.Viscometer`; ``duration`` is in steady times of the exact solution.
     """
@@ -156,8 +165,9 @@ class LayeredViscometer(Viscometer):
     def __init__(self, lower: EncodedFluid, upper: EncodedFluid, *, split: float = 0.5, preset: str = "quick",
                  seed: int = 1, np: int = 1, duration: float | None = None, dt: float | None = None,
                  max_wall_time: float | None = None, workdir=None, progress: bool = False, coupling: dict | None = None,
-                 region_options: dict | None = None, frames: int | None = None, replicas: int | None = None):
-        from multiscale.coupling.layered import build_setup
+                 region_options: dict | None = None, frames: int | None = None, replicas: int | None = None,
+                 room_probe: bool | None = None):
+        from multiscale.coupling.layered import build_setup, preset as layered_preset
 
         for name, enc in (("lower", lower), ("upper", upper)):
             if not isinstance(enc, EncodedFluid):
@@ -176,9 +186,16 @@ class LayeredViscometer(Viscometer):
         self.progress = progress
         self.workdir = Path(workdir) if workdir else None
         self._reversal, self._temperatures, self._stress = [], [], []
-        self.setup = build_setup(lower, upper, split=split, preset_name=preset, seed=seed, duration=duration, dt=dt,
-                                 np=self.np, max_wall_time=max_wall_time, frames=frames, coupling=coupling,
-                                 region_options=region_options, replicas=replicas)
+        self._build = dict(split=split, preset_name=preset, seed=seed, duration=duration, dt=dt, np=self.np,
+                           max_wall_time=max_wall_time, frames=frames, coupling=coupling, replicas=replicas)
+        self.region_options = {k: dict(v) for k, v in (region_options or {}).items()}
+        self.setup = build_setup(lower, upper, region_options=self.region_options, **self._build)
+        if room_probe is None:
+            room_probe = layered_preset(preset).get("room_probe", False)
+        if not isinstance(room_probe, bool):
+            raise ParameterError(f"room_probe must be true or false, got {room_probe!r}")
+        self.room_probe = room_probe
+        self.room_probed: dict = {}
         self.tolerance = float(self.setup.info.get("tolerance", 0.05))
 
     def run(self, out: str | os.PathLike | None = None, plot: bool = True, force: bool = True) -> LayeredResult:
@@ -192,6 +209,8 @@ class LayeredViscometer(Viscometer):
         base = keep or Path(tempfile.mkdtemp(prefix="multiscale-layered-"))
         self.workdir = base
         try:
+            if self.room_probe and not self.room_probed:
+                self._probe_room(base / "room_probe")
             res = super().run(out=None, plot=False)
             rundirs = [base / f"replica_{k}" for k in range(len(self.setup.seeds)) if (base / f"replica_{k}").exists()]
             result = self._layered(res, rundirs)
@@ -202,6 +221,41 @@ class LayeredViscometer(Viscometer):
         if out is not None:
             self._save(result, out, plot=plot, force=force, status=result.status)
         return result
+
+    def export(self, directory, *, force: bool = False) -> Path:
+        """Write the deck that :meth:`run` would run: with ``room_probe`` the probe runs first (one start-up)."""
+        if self.room_probe and not self.room_probed:
+            scratch = Path(tempfile.mkdtemp(prefix="multiscale-room-probe-"))
+            try:
+                self._probe_room(scratch)
+            finally:
+                shutil.rmtree(scratch, ignore_errors=True)
+        return super().export(directory, force=force)
+
+    def _probe_room(self, workdir: Path) -> None:
+        """One start-up measures each layer's packing; a squeezed layer with a room option gets its room."""
+        from multiscale.coupling.layered import build_setup
+
+        regions = self.setup.info["regions"]
+        open_rooms = [k for k, r in regions.items()
+                      if r.get("room_option") and r["room_option"] not in self.region_options.get(k, {})]
+        if not open_rooms:
+            return
+        probe = LayeredViscometer(self.lower, self.upper, region_options=self.region_options, room_probe=False,
+                                  workdir=workdir, progress=self.progress,
+                                  **{**{k: v for k, v in self._build.items() if k not in ("preset_name", "np")},
+                                     "preset": self._build["preset_name"], "np": self.np, "replicas": 1,
+                                     "seed": int(self._build["seed"]) + 7919})
+        L = probe.run(plot=False).layered
+        changed = {}
+        for k in open_rooms:
+            room = L.get(f"room_{k}_suggested")
+            self.room_probed[k] = {"packing": L.get(f"packing_{k}"), "room": int(room or 0)}
+            if room:
+                changed[k] = {**self.region_options.get(k, {}), regions[k]["room_option"]: int(room)}
+        if changed:
+            self.region_options.update(changed)
+            self.setup = build_setup(self.lower, self.upper, region_options=self.region_options, **self._build)
 
     # ------------------------------------------------------------ estimates
     @staticmethod
@@ -303,7 +357,7 @@ class LayeredViscometer(Viscometer):
             p, e = packing(counts, nx, mask)
             out[f"packing_{k}"], out[f"packing_{k}_stderr"] = p, e
             out["units"][f"packing_{k}"] = "bulk particles per bin over the lattice's nx"
-            if abs(p - 1.0) > 0.03:
+            if abs(p - 1.0) > PACKING_TOLERANCE:
                 reg = info["regions"][k]
                 opt = reg.get("room_option")
                 fix = ""
@@ -423,6 +477,12 @@ class LayeredViscometer(Viscometer):
             qs = np.concatenate([hs[len(hs) // 10:, 3] for hs in heat_shear if hs.shape[1] >= 4 and len(hs)] or [[]])
             if len(qs):
                 out["heat_flow_shear_total"] = float(np.mean(qs))
+        for k, probed in self.room_probed.items():
+            out[f"room_{k}"], out[f"room_{k}_probe_packing"] = probed["room"], probed["packing"]
+            out["units"][f"room_{k}"] = "particles left out of the lattice fill, set by the room probe"
+            out["units"][f"room_{k}_probe_packing"] = "bulk particles per bin over the lattice's nx, one start-up"
+            notes.append(f"room probe: one start-up read the {k} layer's bulk at {probed['packing']:.3g} x its lattice; "
+                         + (f"{probed['room']} particles left out" if probed["room"] else "no room needed"))
         fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(ViscometerResult)}
         fields.update(framework="layered",
                       fluid={"lower": self.lower.fluid.as_dict() if self.lower.fluid else None,
