@@ -461,11 +461,11 @@ def same_fluid_reference():
 
 @pytest.fixture(scope="module")
 def two_fluids_reference():
-    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell, its 16 replicas (~10-20 min), with
-    the DPD room the default run's packing note asks for: its DPD bulk read 1.066 x the lattice, and
-    ``suggested_room(528, 1.066)`` = 33 beads (docs/coupling.md, "Sixth pass": 1.005 x when run)."""
+    """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell: its room probe, then its 16
+    replicas (~10-20 min). Without a room its DPD bulk read 1.066 x the lattice (upper slope +8.8 %); with room 33
+    1.005 x (docs/coupling.md, "Sixth pass")."""
     lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
-    return LayeredViscometer(lo, up, preset="reference", region_options={"lower": {"room": 33}}).run()
+    return LayeredViscometer(lo, up, preset="reference").run()
 
 
 @pytest.mark.long
