@@ -435,6 +435,29 @@ def test_room_probe_brings_a_squeezed_dpd_layer_back_to_its_lattice_density():
 
 
 @pytest.mark.slow
+def test_a_replica_that_blows_up_keeps_the_ones_before_it(tmp_path):
+    """Seed 2044 of the same-fluid reference cell lost two SPH particles at step 9850 of its shear (measured, this
+    LAMMPS wheel: 1 start-up in ~190 of the sixth pass). Replicas 2043 (whole) and 2044: the run stops with
+    InstabilityError, the whole replica's layered estimates are saved with status 'unstable', and the error
+    carries them."""
+    from multiscale.errors import InstabilityError
+    from multiscale.results import load_h5
+
+    lo, up = _layers()
+    v = LayeredViscometer(lo, up, preset="reference", seed=2043, replicas=2, duration=1.0, room_probe=False)
+    try:
+        v.run(out=tmp_path / "out", plot=False)
+    except InstabilityError as exc:
+        res = exc.partial_result
+    else:
+        pytest.skip("seed 2044 no longer blows up on this build: the partial path is not reached")
+    assert res.status == "unstable" and any("1 of 2 replicas completed" in n for n in res.notes)
+    assert np.isfinite(res.layered["packing_lower"]) and np.isfinite(res.layered["interface_velocity"])
+    saved = load_h5(res.output)
+    assert Path(res.output).exists() and "unstable" in repr(saved)
+
+
+@pytest.mark.slow
 def test_steady_wall_stress_balances_on_both_walls(tmp_path):
     """Momentum balance in the steady state: both walls carry the same stress (docs/coupling.md, fifth pass:
     bottom 1.39 +- 0.34, top 1.29 +- 0.06 x the exact, 4 replicas).  Four quick-cell start-ups of 2.5 steady

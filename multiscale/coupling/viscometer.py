@@ -27,7 +27,7 @@ import numpy as np
 from multiscale.coupling.estimate import interface_fit, layer_temperature, packing, transient_rms, wall_stress
 from multiscale.coupling.region import suggested_room
 from multiscale.encoded import EncodedFluid
-from multiscale.errors import ParameterError
+from multiscale.errors import InstabilityError, ParameterError
 from multiscale.frameworks.dpd_theory import KB
 from multiscale.frameworks.base import SI
 from multiscale.two_layer import TwoLayerCouette
@@ -208,18 +208,33 @@ class LayeredViscometer(Viscometer):
         keep = self.workdir
         base = keep or Path(tempfile.mkdtemp(prefix="multiscale-layered-"))
         self.workdir = base
+        error = None
         try:
             if self.room_probe and not self.room_probed:
                 self._probe_room(base / "room_probe")
-            res = super().run(out=None, plot=False)
+            try:
+                res = super().run(out=None, plot=False)
+            except (InstabilityError, KeyboardInterrupt) as exc:
+                # a replica stopped: the ones before it are whole; estimate and save them, then re-raise
+                res, error = getattr(exc, "partial_result", None), exc
             rundirs = [base / f"replica_{k}" for k in range(len(self.setup.seeds)) if (base / f"replica_{k}").exists()]
+            if error is not None:
+                rundirs = rundirs[:-1]                     # the replica that was running when it stopped
+                if res is None or not rundirs:
+                    raise error
             result = self._layered(res, rundirs)
         finally:
             self.workdir = keep
             if keep is None:
                 shutil.rmtree(base, ignore_errors=True)
+        if error is not None:
+            result.notes.append(f"{len(rundirs)} of {len(self.setup.seeds)} replicas completed before the run stopped; "
+                                "the steady estimators are theirs")
         if out is not None:
             self._save(result, out, plot=plot, force=force, status=result.status)
+        if error is not None:
+            error.partial_output, error.partial_result = result.output, result
+            raise error
         return result
 
     def export(self, directory, *, force: bool = False) -> Path:
