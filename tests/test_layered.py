@@ -437,7 +437,7 @@ def test_room_probe_brings_a_squeezed_dpd_layer_back_to_its_lattice_density():
 @pytest.mark.slow
 def test_a_replica_that_blows_up_keeps_the_ones_before_it(tmp_path):
     """Seed 2044 of the same-fluid reference cell lost two SPH particles at step 9850 of its shear (measured, this
-    LAMMPS wheel: 1 start-up in ~190 of the sixth pass). Replicas 2043 (whole) and 2044: the run stops with
+    LAMMPS wheel: 1 start-up in ~220 of the sixth pass). Replicas 2043 (whole) and 2044: the run stops with
     InstabilityError, the whole replica's layered estimates are saved with status 'unstable', and the error
     carries them."""
     from multiscale.errors import InstabilityError
