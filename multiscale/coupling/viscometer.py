@@ -167,7 +167,7 @@ class LayeredViscometer(Viscometer):
                  max_wall_time: float | None = None, workdir=None, progress: bool = False, coupling: dict | None = None,
                  region_options: dict | None = None, frames: int | None = None, replicas: int | None = None,
                  room_probe: bool | None = None):
-        from multiscale.coupling.layered import build_setup, preset as layered_preset
+        from multiscale.coupling.layered import preset as layered_preset
 
         for name, enc in (("lower", lower), ("upper", upper)):
             if not isinstance(enc, EncodedFluid):
@@ -186,10 +186,11 @@ class LayeredViscometer(Viscometer):
         self.progress = progress
         self.workdir = Path(workdir) if workdir else None
         self._reversal, self._temperatures, self._stress = [], [], []
-        self._build = dict(split=split, preset_name=preset, seed=seed, duration=duration, dt=dt, np=self.np,
-                           max_wall_time=max_wall_time, frames=frames, coupling=coupling, replicas=replicas)
+        # the cell as asked (the room probe rebuilds it with other region options, and runs a copy of it)
+        self._cell = dict(split=split, preset=preset, seed=seed, duration=duration, dt=dt,
+                          max_wall_time=max_wall_time, frames=frames, coupling=coupling, replicas=replicas)
         self.region_options = {k: dict(v) for k, v in (region_options or {}).items()}
-        self.setup = build_setup(lower, upper, region_options=self.region_options, **self._build)
+        self.setup = self._build_setup()
         if room_probe is None:
             room_probe = layered_preset(preset).get("room_probe", False)
         if not isinstance(room_probe, bool):
@@ -247,20 +248,24 @@ class LayeredViscometer(Viscometer):
                 shutil.rmtree(scratch, ignore_errors=True)
         return super().export(directory, force=force)
 
-    def _probe_room(self, workdir: Path) -> None:
-        """One start-up measures each layer's packing; a squeezed layer with a room option gets its room."""
+    def _build_setup(self):
         from multiscale.coupling.layered import build_setup
 
+        cell = {k: v for k, v in self._cell.items() if k != "preset"}
+        return build_setup(self.lower, self.upper, preset_name=self._cell["preset"], np=self.np,
+                           region_options=self.region_options, **cell)
+
+    def _probe_room(self, workdir: Path) -> None:
+        """One start-up measures each layer's packing; a squeezed layer with a room option gets its room."""
         regions = self.setup.info["regions"]
         open_rooms = [k for k, r in regions.items()
                       if r.get("room_option") and r["room_option"] not in self.region_options.get(k, {})]
         if not open_rooms:
             return
-        probe = LayeredViscometer(self.lower, self.upper, region_options=self.region_options, room_probe=False,
-                                  workdir=workdir, progress=self.progress,
-                                  **{**{k: v for k, v in self._build.items() if k not in ("preset_name", "np")},
-                                     "preset": self._build["preset_name"], "np": self.np, "replicas": 1,
-                                     "seed": int(self._build["seed"]) + 7919})
+        probe = LayeredViscometer(self.lower, self.upper, **{**self._cell, "replicas": 1,
+                                                             "seed": int(self._cell["seed"]) + 7919},
+                                  np=self.np, region_options=self.region_options, room_probe=False, workdir=workdir,
+                                  progress=self.progress)
         L = probe.run(plot=False).layered
         changed = {}
         for k in open_rooms:
@@ -270,7 +275,7 @@ class LayeredViscometer(Viscometer):
                 changed[k] = {**self.region_options.get(k, {}), regions[k]["room_option"]: int(room)}
         if changed:
             self.region_options.update(changed)
-            self.setup = build_setup(self.lower, self.upper, region_options=self.region_options, **self._build)
+            self.setup = self._build_setup()
 
     # ------------------------------------------------------------ estimates
     @staticmethod
