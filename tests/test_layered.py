@@ -21,7 +21,8 @@ import pytest
 import multiscale as ms
 from multiscale.cli import main
 from multiscale.coupling.cli import parse_layer
-from multiscale.coupling.estimate import fit_layer, interface_fit, packing, transient_rms, wall_stress
+from multiscale.coupling.estimate import (fit_layer, interface_fit, interface_mixing_profile, packing, transient_rms,
+                                         wall_stress)
 from multiscale.coupling.layered import build_setup
 from multiscale.coupling.viscometer import LAYERED_KEYS, LayeredViscometer
 from multiscale.errors import InputError, ParameterError
@@ -254,6 +255,23 @@ def test_wall_stress_reads_the_steady_force_per_length_of_both_walls():
         wall_stress(runs, 0.0, 5000)
 
 
+def test_interface_mixing_reads_the_fraction_above_the_plane_and_its_growth():
+    """20 frames of 10 rows, 100 lower particles: rows 0-4 lower; k particles above the plane in frame k."""
+    frames = []
+    for k in range(20):
+        c = np.zeros(10)
+        c[:5] = (100 - k) / 5
+        c[5] = k
+        frames.append(c)
+    m = interface_mixing_profile(np.array(frames), 5)
+    assert m["interface_mixing_first"] == pytest.approx(0.005)           # frames 0, 1: 0 and 1 of 100
+    assert m["interface_mixing_last"] == pytest.approx(0.185)            # frames 18, 19
+    assert m["interface_mixing"] == pytest.approx(np.mean(np.arange(10, 20)) / 100)
+    assert interface_mixing_profile(np.array(frames), 10)["interface_mixing_last"] == 0.0
+    with pytest.raises(ParameterError):
+        interface_mixing_profile(np.ones(5), 2)
+
+
 def test_packing_is_bulk_particles_per_bin_over_the_lattice():
     counts = np.array([37, 54, 53, 53, 52, 44, 38, 50, 51, 50, 48], float)
     mask = np.zeros(11, bool)
@@ -279,6 +297,11 @@ def test_packing_is_bulk_particles_per_bin_over_the_lattice():
     (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "a=5,a=6"], "twice"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "gamma=x"], "number"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--lower-options", "gamma=61"], "measured"),
+    # a single-framework cell's flag is refused, not dropped; --reversals is the layered cell's too
+    (["--lower", "dpd:water", "--upper", "sph:water", "--gap", "2e-3"], "single-framework"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--precompression", "0.1"], "--precompression"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--reversal"], "--reversal is an option"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--reversals", "0"], "--reversals"),
 ])
 def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     rc = main(["viscometer", "layered", *argv, "--out", str(tmp_path / "out"), "--quiet"])
@@ -311,6 +334,66 @@ def test_replicas_are_consecutive_seeds_and_the_plan_counts_them():
             build_setup(lo, up, preset_name="quick", replicas=bad)
 
 
+def test_reversals_render_a_square_wave_whose_half_periods_are_the_segments():
+    """Each half period is one more stage of the same length whose only command sets the wall to the other sign;
+    the measuring fixes live across all of them; the plan counts them; the estimators get one segment each."""
+    lo, up = _layers()
+    one = build_setup(lo, up, preset_name="quick")
+    four = build_setup(lo, up, preset_name="quick", reversals=4)
+    assert one.segments is None and one.info["half_periods"] == 1
+    n = four.info["n_shear"]
+    assert four.segments == [(0, 1.0), (n, -1.0), (2 * n, 1.0), (3 * n, -1.0)]
+    n_eq = one.info["n_equilibrate"]
+    assert four.plan.steps - n_eq == 4 * (one.plan.steps - n_eq)
+    deck = four.scene_for(1).render()
+    U0 = four.wall_speed
+    sets = re.findall(r"^velocity top set (\S+) 0 0 units box", deck, flags=re.M)
+    assert [float(v) / U0 for v in sets] == pytest.approx([1, -1, 1, -1], rel=1e-7)
+    assert re.findall(r"^run (\d+)", deck, flags=re.M) == [str(n_eq)] + [str(n)] * 4
+    assert deck.count("unfix profiles\n") == 1 and deck.rindex("unfix profiles") > deck.rindex("run ")
+    assert deck.count("reset_timestep 0") == 1
+    # one half period renders exactly as the start-up alone
+    assert build_setup(lo, up, preset_name="quick", reversals=1).scene_for(1).render() == one.scene_for(1).render()
+    for bad in (0, 65, 1.5, True):
+        with pytest.raises(ParameterError, match="reversals"):
+            build_setup(lo, up, preset_name="quick", reversals=bad)
+
+
+def test_half_periods_are_split_and_sign_corrected_for_the_steady_estimators(tmp_path):
+    """Synthetic run files of a 3-half-period run: the wall forces and window profiles come back per half period,
+    its steps counted from its own start and its sign undone (a reversed half period reads like a forward one)."""
+    lo, up = _layers()
+    v = LayeredViscometer(lo, up, preset="quick", reversals=3, room_probe=False)
+    st = v.setup
+    n, nfreq = st.info["n_shear"], st.info["frame_every"]
+    steps = np.arange(nfreq, 3 * n + 1, nfreq, dtype=float)
+    sign = np.where(steps <= n, 1.0, np.where(steps <= 2 * n, -1.0, 1.0))
+    force = np.column_stack([steps, 2.0 * sign, -3.0 * sign])
+    np.savetxt(tmp_path / "wall_force.dat", force, header="TimeStep f1 f2")
+    parts = v._wall_forces(tmp_path)
+    assert len(parts) == 3
+    for p in parts:
+        assert p[0, 0] == nfreq and p[-1, 0] == n
+        assert np.all(p[:, 1] == 2.0) and np.all(p[:, 2] == -3.0)
+    ws = wall_stress(parts, 1.0, 0)
+    assert ws.samples == 3 and ws.bottom == pytest.approx(2.0) and ws.top == pytest.approx(3.0)
+    # the window profiles: 3 x n_frames frames of rows 0..2 holding +-(row + 1)
+    n_frames = n // nfreq
+    rows = np.arange(3)
+    h = st.info["spacing"]
+    with open(tmp_path / "profile_window.dat", "w") as fh:
+        fh.write("# Chunk-averaged data for fix profiles_window and group fluid\n# Timestep Number-of-chunks Total-count\n"
+                 "# Chunk Coord1 Ncount vx\n")
+        for s, sg in zip(steps, sign):
+            fh.write(f"{int(s)} 3 30\n")
+            for r in rows:
+                fh.write(f"{r + 1} {r * h:.8g} 10 {sg * (r + 1):.8g}\n")
+    prof = v._window_profiles(tmp_path, n_frames, rows[::-1], h)
+    assert len(prof) == 3
+    for p in prof:
+        assert p.shape == (n_frames, 3) and np.all(p == np.array([3.0, 2.0, 1.0]))
+
+
 @pytest.mark.slow
 def test_two_smoke_replicas_are_averaged_and_counted(tmp_path, capsys):
     """Two short start-ups: the JSON says 2, each replica's nu and transient RMS are reported, the average is
@@ -327,6 +410,26 @@ def test_two_smoke_replicas_are_averaged_and_counted(tmp_path, capsys):
     # the average of two noisy start-ups is nearer the exact curves than the worse of them
     assert L["transient_rms"] < max(L["transient_rms_replicas"])
     assert (tmp_path / "w" / "replica_1" / "profile.dat").exists()
+
+
+@pytest.mark.slow
+def test_a_reversed_wall_drags_the_fluid_the_other_way_and_each_half_period_is_a_start_up(tmp_path):
+    """Smoke cell, three half periods in LAMMPS: the fluid pulls the moving wall back in each of them (the force
+    on it changes sign with the wall), the estimators see three start-ups, and the lower layer's mixing is read
+    at both ends of the shear."""
+    lo, up = _layers()
+    v = LayeredViscometer(lo, up, preset="smoke", reversals=3, room_probe=False, workdir=tmp_path / "w")
+    res = v.run(plot=False)
+    raw = np.loadtxt(tmp_path / "w" / "replica_0" / "wall_force.dat", comments="#", ndmin=2)
+    parts = v._wall_forces(tmp_path / "w" / "replica_0")
+    n = v.setup.info["n_shear"]
+    signs = [np.sign(np.mean(raw[(raw[:, 0] > k * n) & (raw[:, 0] <= (k + 1) * n), 2])) for k in range(3)]
+    assert signs == [-1.0, 1.0, -1.0]                  # F_top opposes the wall: -, then + when it moves back
+    assert all(np.mean(p[:, 2]) < 0 for p in parts)    # sign-corrected: every half period reads forward
+    L = res.layered
+    assert L["transient_rms_start_ups"] == 3 and len(L["transient_rms_replicas"]) == 3
+    assert len(res.as_dict()["nu_replicas"]) == 3
+    assert 0.0 <= L["interface_mixing_first"] <= 1.0 and 0.0 <= L["interface_mixing_last"] <= 1.0
 
 
 # ------------------------------------------------------------- plain lmp

@@ -3,7 +3,7 @@
 ``FLUID`` is a name from ``forcefields/fluids.toml`` or an inline
 ``density=RHO,viscosity=NU`` (kg/m^3, m^2/s).  The viscometer's usual
 ``--preset``, ``--seed``, ``--replicas``, ``--np``, ``--dt``, ``--duration``,
-``--max-wall-time``, ``--out``, ``--export`` and ``--json`` apply; ``--lower-options`` /
+``--max-wall-time``, ``--reversals``, ``--out``, ``--export`` and ``--json`` apply; ``--lower-options`` /
 ``--upper-options KEY=VALUE,...`` set a region's options, which its framework declares and checks
 (``Framework.REGION_OPTIONS``: ``viscosity=newtonian`` for an SPH layer, ``a=...,gamma=...`` for DPD).
 """
@@ -64,6 +64,27 @@ def parse_layer(text: str | None, flag: str):
         raise InputError(f"{flag} {text}: {str(exc).splitlines()[0]}") from None
 
 
+#: viscometer flags a layered cell sets itself (its preset and regions): refused, not dropped
+_CELL_SET = (("--gap", "gap"), ("--wall-speed", "wall_speed"), ("--accept", "accept"), ("--tolerance", "tolerance"))
+#: single-framework cell options the layered cell reads too
+_SHARED = ("reversals",)
+
+
+def refuse_single_cell_options(args) -> None:
+    """A flag of a single-framework cell that the layered cell does not read is an error, never ignored."""
+    from multiscale import registry
+
+    given = [flag for flag, dest in _CELL_SET if getattr(args, dest, None) is not None]
+    for name in registry.names():
+        given += ["--" + k.replace("_", "-") for k in getattr(registry.get(name), "CELL_OPTIONS", {})
+                  if k not in _SHARED and getattr(args, k, None) not in (None, False)]
+    if given:
+        given = list(dict.fromkeys(given))
+        raise InputError(f"{', '.join(given)} {'is an option' if len(given) == 1 else 'are options'} of a "
+                         "single-framework cell; the layered cell takes its regions' options as "
+                         "--lower-options / --upper-options KEY=VALUE,...")
+
+
 def region_options_from(args) -> dict:
     """``--lower-options`` / ``--upper-options`` as ``{"lower": {...}, "upper": {...}}`` (text values: each
     region's framework converts and checks them, ``Framework.region_options``)."""
@@ -87,11 +108,13 @@ def run_layered(args) -> int:
             raise InputError(f"{flag} {target} is an existing file, not a directory; give a directory path")
     if getattr(args, "fluid", None) or getattr(args, "params", None):
         raise InputError("viscometer layered takes --lower FRAMEWORK:FLUID --upper FRAMEWORK:FLUID, not --fluid/--params")
+    refuse_single_cell_options(args)
     lower, upper = parse_layer(args.lower, "--lower"), parse_layer(args.upper, "--upper")
     region_options = region_options_from(args)
     visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset,
                              seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
-                             replicas=getattr(args, "replicas", None), progress=not args.json and not args.quiet)
+                             replicas=getattr(args, "replicas", None), reversals=getattr(args, "reversals", None),
+                             progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck
 
     if export_deck(visc, args):
@@ -103,8 +126,9 @@ def run_layered(args) -> int:
         print_json(res.as_dict())
         return 0
     L = res.layered
-    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {res.replicas} replica(s) x "
-          f"{res.n_particles} particles, "
+    halves = visc.setup.info.get("half_periods", 1)
+    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {res.replicas} replica(s)"
+          + (f" x {halves} half periods" if halves > 1 else "") + f" x {res.n_particles} particles, "
           f"{res.n_steps} steps of dt = {res.dt:.3g} s ({res.plan['limiting']}), {res.wall_time:.1f} s")
     print(f"  nu_fit = {res.nu_fit:.4g} ± {res.nu_fit_stderr:.2g} m^2/s (lower target {res.nu_target:.4g}), "
           f"nu_half = {res.nu_half:.4g}, transient RMS vs exact = {L.get('transient_rms', float('nan')):.3g} U0")
@@ -113,7 +137,9 @@ def run_layered(args) -> int:
           f"slope ratio = {L.get('slope_ratio', float('nan')):.4g} (exact {L['slope_ratio_exact']:.4g})")
     print(f"  temperatures beyond 3 rc of the interface (/ kT of the thermal layer): lower "
           f"{L.get('temperature_lower', float('nan')):.4f}, upper {L.get('temperature_upper', float('nan')):.4f}; "
-          f"interface mixing {L.get('interface_mixing', float('nan')):.3g}")
+          f"interface mixing {L.get('interface_mixing', float('nan')):.3g} "
+          f"({L.get('interface_mixing_first', float('nan')):.3g} at the start of the shear, "
+          f"{L.get('interface_mixing_last', float('nan')):.3g} at its end)")
     print(f"  heat flow into the athermal layer (at rest): {L.get('heat_flow', float('nan')):.3g} "
           f"± {L.get('heat_flow_stderr', float('nan')):.2g} W per metre of depth")
     from multiscale.viscometer.summary import print_notes_and_outputs

@@ -32,8 +32,8 @@ import numpy as np
 
 from multiscale.errors import ParameterError
 
-__all__ = ["LineFit", "fit_layer", "InterfaceFit", "interface_fit", "transient_rms", "layer_temperature",
-           "WallStress", "wall_stress", "packing"]
+__all__ = ["LineFit", "fit_layer", "InterfaceFit", "interface_fit", "transient_rms", "interface_mixing_profile",
+           "layer_temperature", "WallStress", "wall_stress", "packing"]
 
 
 @dataclass(frozen=True)
@@ -179,6 +179,33 @@ def wall_stress(forces: list[np.ndarray], length: float, steady_step: float) -> 
     bottom = _mean_and_error([f[:, 1] / length for f in steady])
     top = _mean_and_error([-f[:, 2] / length for f in steady])
     return WallStress(bottom[0], bottom[1], top[0], top[1], sum(1 for f in steady if len(f)))
+
+
+def interface_mixing_profile(series, interface_row: int) -> dict:
+    """How many of the lower region's particles sit above the interface plane, and how that grows.
+
+    Parameters
+    ----------
+    series : array, shape (frames, bins)
+        Lower-region particles per bin (bins in y order, bin k = row k) over the shear, frame by frame.
+    interface_row : int
+        First row of the upper region (the plane is half a row below it).
+
+    Returns
+    -------
+    dict
+        ``interface_mixing`` (the second half of the shear), ``interface_mixing_first`` and
+        ``interface_mixing_last`` (its first and last tenth): fractions of the lower particles above the plane.
+    """
+    c = np.asarray(series, float)
+    if c.ndim != 2 or len(c) < 2:
+        raise ParameterError(f"need a (frames, bins) series of at least two frames, got shape {c.shape}")
+    total = np.maximum(c.sum(axis=1), 1e-300)
+    frac = c[:, interface_row:].sum(axis=1) / total
+    tenth = max(1, len(c) // 10)
+    return {"interface_mixing": float(np.mean(frac[len(c) // 2:])),
+            "interface_mixing_first": float(np.mean(frac[:tenth])),
+            "interface_mixing_last": float(np.mean(frac[-tenth:]))}
 
 
 def packing(counts, nx: int, mask) -> tuple[float, float]:

@@ -40,6 +40,9 @@ from multiscale.timestep import plan
 from multiscale.two_layer import TwoLayerCouette
 from multiscale.watchdog import Limits
 
+#: square-wave half periods per replica at most (each costs one ``duration``)
+MAX_HALF_PERIODS = 64
+
 __all__ = ["preset", "build_setup", "Layout", "two_layer_solution", "LOWER", "UPPER", "BOTTOM", "TOP"]
 
 LOWER, UPPER, BOTTOM, TOP = 1, 2, 3, 4
@@ -194,7 +197,7 @@ def _region(enc, cell: Cell, options: dict) -> Region:
 
 
 def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duration=None, dt=None, np=1,
-                max_wall_time=None, frames=None, coupling=None, region_options=None, replicas=None):
+                max_wall_time=None, frames=None, coupling=None, region_options=None, replicas=None, reversals=None):
     """The viscometer :class:`~multiscale.viscometer.Setup` of a two-region layered cell (SI units).
 
     Parameters
@@ -210,6 +213,11 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     replicas : int, optional
         Independent start-ups (seeds ``seed``, ``seed + 1``, ...: re-thermalised, re-sheared) whose profiles are
         averaged; default the preset's ``replicas``.
+    reversals : int, optional
+        Half periods of a square wave per replica (+U0, -U0, ...), each one ``duration`` long: the first
+        starts from rest, each later one from the steady state of the one before, a start-up of twice the
+        amplitude with no new thermalisation (the DPD viscometer's protocol); default the preset's
+        ``half_periods``.
     """
     from multiscale.viscometer import Setup
 
@@ -217,6 +225,9 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     n_rep = replicas if replicas is not None else pr.get("replicas", 1)
     if not (isinstance(n_rep, int) and not isinstance(n_rep, bool) and n_rep >= 1):
         raise ParameterError(f"--replicas must be a positive integer, got {n_rep!r}")
+    n_half = reversals if reversals is not None else pr.get("half_periods", 1)
+    if not (isinstance(n_half, int) and not isinstance(n_half, bool) and 1 <= n_half <= MAX_HALF_PERIODS):
+        raise ParameterError(f"--reversals must be an integer in 1..{MAX_HALF_PERIODS}, got {n_half!r}")
     coup = {**pr["coupling"], **(coupling or {})}
     lay = layout(float(pr["gap"]), int(pr["resolution"]), split, float(pr["length_ratio"]))
     h, N, J, Lx, d = lay.spacing, lay.rows, lay.interface_row, lay.length, lay.gap
@@ -256,8 +267,15 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     c_sound = max(r.info.get("c0", 0.0) for r in (lo, up)) or 1.0
     t_eq = max(t_eq, float(pr["equilibration_acoustic_times"]) * d / c_sound)
 
+    def counts(step):   # (equilibration steps, steps per frame, steps per half period) as the deck runs them
+        n_eq = 100 * max(1, int(math.ceil(int(math.ceil(t_eq / step)) / 100)))
+        nfreq = max(10, int(math.ceil(run_time / step / n_frames)))
+        nfreq = 10 * int(math.ceil(nfreq / 10))
+        return n_eq, nfreq, nfreq * n_frames
+
     def steps_for(step):   # every replica thermalises and shears again
-        return n_rep * (int(math.ceil(t_eq / step)) + n_frames * max(1, int(math.ceil(run_time / step / n_frames))))
+        n_eq, _, n_run = counts(step)
+        return n_rep * (n_eq + n_half * n_run)
 
     n_particles = lo.n_particles + up.n_particles + 2 * lay.nx
     # the scene runs at the pace of its slower method (per particle-step)
@@ -265,14 +283,13 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     pl = plan(crit, dt=dt, steps_for=steps_for, particles=n_particles, cost=cost, np=np,
               max_wall_time=max_wall_time)
     step = pl.dt
-    n_eq = int(math.ceil(t_eq / step))
-    n_eq = 100 * max(1, int(math.ceil(n_eq / 100)))
-    nfreq = max(10, int(math.ceil(run_time / step / n_frames)))
-    nfreq = 10 * int(math.ceil(nfreq / 10))
-    n_run = nfreq * n_frames
+    n_eq, nfreq, n_run = counts(step)
     nwin = max(1, nfreq // 10)   # profile window: a window as long as a frame would smear the early start-up
     for r in (lo, up):
         pl.notes.extend(r.notes)
+    if n_half > 1 and run_time < model.steady_time:
+        pl.notes.append(f"each half period lasts {run_time / model.steady_time:.2g} steady times: a reversal is read as a "
+                        "start-up from the steady state, which it reaches only after one (--duration 1.25 or more)")
     if thermal is not None and athermal is not None and pl.limiting in {c.name for c in thermal.criteria}:
         pl.notes.append(f"time step limited by the DPD region ({pl.limiting})")
     cross = cross_terms(lo, up, coup)
@@ -282,7 +299,7 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
         if seed_value != seed:  # regions carry their seeds (the DPD random stream): rebuild for another one
             return build_setup(lower, upper, split=split, preset_name=preset_name, seed=seed_value, duration=duration,
                                dt=dt, np=np, frames=frames, coupling=coupling,
-                               region_options=region_options).scene_for(seed_value)
+                               region_options=region_options, reversals=n_half).scene_for(seed_value)
         sc = Scene(title=f"layered Couette viscometer: {lo.origin} below, {up.origin} above, d = {d:.4g} m "
                          f"(d1 = {lay.d1:.4g}, d2 = {lay.d2:.4g}), U0 = {U0:.4g} m/s",
                    units="si", dimension=2, boundary="p f p", atom_style="smd", atom_modify="map array")
@@ -354,7 +371,8 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
             after=["unfix rest_temperature", "unfix rest_heat"],
             origin=f"walls at rest: the thermal region thermalises, the pressures settle ({n_eq} steps)",
             styles=[("fix", "ave/time")]))
-        sc.stages.append(Stage("shear", n_run, before=[
+        fixes = ["profiles", "profiles_window", "shear_temperature", "shear_heat", "wall_force", "composition"]
+        sc.stages.append(Stage("shear" if n_half == 1 else f"shear 1/{n_half}", n_run, before=[
             "reset_timestep 0",
             f"velocity top set {U0:.8g} 0 0 units box",
             f"fix profiles fluid ave/chunk 1 {nwin} {nfreq} layers vx density/mass file profile.dat"
@@ -367,9 +385,16 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
             f"fix composition lower ave/chunk 10 {nfreq // 10} {nfreq} layers_c density/number file composition.dat"
             "  # lower-region particles per bin: does the interface stay sharp",
             f"thermo {max(1, n_run // 10)}"],
-            after=["unfix profiles", "unfix profiles_window", "unfix shear_temperature", "unfix shear_heat", "unfix wall_force", "unfix composition"],
+            after=[f"unfix {f}" for f in fixes] if n_half == 1 else [],
             origin=f"top wall at U0 from rest: two-layer start-up Couette, {n_frames} profiles",
             styles=[("fix", "ave/chunk")]))
+        for k in range(1, n_half):
+            sign = -1 if k % 2 else 1
+            sc.stages.append(Stage(f"shear {k + 1}/{n_half}", n_run, before=[
+                f"velocity top set {sign * U0:.8g} 0 0 units box"],
+                after=[f"unfix {f}" for f in fixes] if k == n_half - 1 else [],
+                origin=f"the top wall reversed to {sign:+d} U0 from the steady state: a start-up of amplitude 2 U0 "
+                       f"(square wave, half period {k + 1} of {n_half}), {n_frames} profiles"))
         return sc
 
     limits = Limits(fluid_types=(LOWER, UPPER), y_range=(-1.2 * h, d + 1.2 * h),
@@ -377,7 +402,8 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     info = {"name": "layered", "mach": U0 / c_sound, "preset": preset_name, "tolerance": 0.05,
             "spacing": h, "nx": lay.nx, "rows": N + 1, "interface_row": J, "y_interface": lay.y_interface,
             "d1": lay.d1, "d2": lay.d2, "length": Lx, "n_equilibrate": n_eq, "frame_every": nfreq,
-            "pressure": pressure, "coupling": coup, "split": split, "replicas": n_rep,
+            "pressure": pressure, "coupling": coup, "split": split, "replicas": n_rep, "half_periods": n_half,
+            "n_shear": n_run,
             "regions": {k: {"framework": encs[k].framework, "origin": r.origin, "density": r.density, "nu": r.nu,
                             "pressure": r.pressure, "kT": r.kT, "scales": r.scales, "params_si": r.info,
                             "rows": list(geo[k]["rows"]), "type": r.type, "n_particles": r.n_particles,
@@ -389,6 +415,7 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     return Setup(scene_for=scene_for, plan=pl, gap=d, wall_speed=U0, y_moving=d, solution=solution,
                  profile_file="profile.dat", u_column="vx", density_column="density/mass",
                  time_offset=0.5 * (nwin - 1) * step, step0=0, limits=limits, n_particles=n_particles,
+                 segments=[(k * n_run, 1.0 if k % 2 == 0 else -1.0) for k in range(n_half)] if n_half > 1 else None,
                  seeds=[int(seed) + k for k in range(n_rep)],
                  nu_expected=lo.nu, time_unit="s", length_unit="m", viscosity_unit="m^2/s", mach=U0 / c_sound,
                  tolerance=0.05, name="layered", info=info)

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from multiscale.coupling.estimate import interface_fit, layer_temperature, packing, transient_rms, wall_stress
+from multiscale.coupling.estimate import (interface_fit, interface_mixing_profile, layer_temperature, packing,
+                                         transient_rms, wall_stress)
 from multiscale.coupling.region import suggested_room
 from multiscale.encoded import EncodedFluid
 from multiscale.errors import InstabilityError, ParameterError
@@ -42,6 +43,10 @@ LAYERED_KEYS = ("interface_velocity", "interface_velocity_exact", "slope_ratio",
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
 #: a layer's bulk packing this far from its lattice's is noted (and, with a room option, given room)
 PACKING_TOLERANCE = 0.03
+#: lower-layer fraction above the interface at the end of the shear beyond which a note warns: the same-fluid
+#: reference cell goes from ~0.02 to ~0.06 over its 2.5 steady times, and to 0.25 over 9.6 (its two blow-ups
+#: under long shear came at ~0.1-0.13; docs/coupling.md, "Seventh pass")
+MIXING_NOTE = 0.10
 
 
 class _Scene:
@@ -151,6 +156,12 @@ class LayeredViscometer(Viscometer):
         Independent start-ups (seeds ``seed``, ``seed + 1``, ...), each re-thermalised and re-sheared; the
         profiles, steady estimators, temperatures and heat flow are averaged over them and their spread is the
         error bar (default: the preset's ``replicas``).
+    reversals : int, optional
+        Half periods of a square wave per replica (+U0, -U0, ...), each ``duration`` long (default the preset's
+        ``half_periods``, 1): every reversal starts from the steady state of the half period before, a start-up
+        of twice the amplitude at the cost of one ``duration`` and no new thermalisation, so the start-up fit's
+        thermal noise falls about as 1 / (2 sqrt(reversals)) per replica.  The steady estimators average every
+        half period's steady part (sign-corrected).
     room_probe : bool, optional
         Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing under
         shear, and give a layer whose framework offers a room option (``Region.room_option``) and which is packed
@@ -166,7 +177,7 @@ class LayeredViscometer(Viscometer):
                  seed: int = 1, np: int = 1, duration: float | None = None, dt: float | None = None,
                  max_wall_time: float | None = None, workdir=None, progress: bool = False, coupling: dict | None = None,
                  region_options: dict | None = None, frames: int | None = None, replicas: int | None = None,
-                 room_probe: bool | None = None):
+                 room_probe: bool | None = None, reversals: int | None = None):
         from multiscale.coupling.layered import preset as layered_preset
 
         for name, enc in (("lower", lower), ("upper", upper)):
@@ -188,7 +199,8 @@ class LayeredViscometer(Viscometer):
         self._reversal, self._temperatures, self._stress = [], [], []
         # the cell as asked (the room probe rebuilds it with other region options, and runs a copy of it)
         self._cell = dict(split=split, preset=preset, seed=seed, duration=duration, dt=dt,
-                          max_wall_time=max_wall_time, frames=frames, coupling=coupling, replicas=replicas)
+                          max_wall_time=max_wall_time, frames=frames, coupling=coupling, replicas=replicas,
+                          reversals=reversals)
         self.region_options = {k: dict(v) for k, v in (region_options or {}).items()}
         self.setup = self._build_setup()
         if room_probe is None:
@@ -262,7 +274,7 @@ class LayeredViscometer(Viscometer):
                       if r.get("room_option") and r["room_option"] not in self.region_options.get(k, {})]
         if not open_rooms:
             return
-        probe = LayeredViscometer(self.lower, self.upper, **{**self._cell, "replicas": 1,
+        probe = LayeredViscometer(self.lower, self.upper, **{**self._cell, "replicas": 1, "reversals": 1,
                                                              "seed": int(self._cell["seed"]) + 7919},
                                   np=self.np, region_options=self.region_options, room_probe=False, workdir=workdir,
                                   progress=self.progress)
@@ -278,25 +290,42 @@ class LayeredViscometer(Viscometer):
             self.setup = self._build_setup()
 
     # ------------------------------------------------------------ estimates
-    @staticmethod
-    def _window_profile(rundir: Path, n_frames: int, rows: np.ndarray, h: float):
-        """The every-step-averaged profile (frames x bins, in the order of *rows*), or None."""
+    def _window_profiles(self, rundir: Path, n_frames: int, rows: np.ndarray, h: float) -> list[np.ndarray] | None:
+        """The every-step-averaged profile of each half period (frames x bins, in the order of *rows*, sign-corrected
+        so that every half period shears forward), or None."""
         from multiscale.lammps_files import read_ave_chunk
 
         win = rundir / "profile_window.dat"
         if not win.exists():
             return None
+        segments = self.setup.segments or [(0, 1.0)]
         raw = read_ave_chunk(win)
-        if len(raw["steps"]) < n_frames:
+        if len(raw["steps"]) < n_frames * len(segments):
             return None
         cols = raw["columns"]
         rows_w = np.rint(raw["data"][0, :, cols.index("Coord1")] / h).astype(int)
         order = [int(np.flatnonzero(rows_w == r)[0]) for r in rows]
-        return raw["data"][:n_frames, :, cols.index("vx")][:, order]
+        u = raw["data"][:, :, cols.index("vx")][:, order]
+        return [sign * u[k * n_frames:(k + 1) * n_frames] for k, (_, sign) in enumerate(segments)]
+
+    def _wall_forces(self, rundir: Path) -> list[np.ndarray]:
+        """(step since the half period's start, F_bottom, F_top) of each half period, sign-corrected."""
+        f = _read_windows(rundir / "wall_force.dat")
+        if f.ndim != 2 or f.shape[1] < 3:
+            return [f]
+        segments = self.setup.segments or [(0, 1.0)]
+        out = []
+        for k, (start, sign) in enumerate(segments):
+            end = segments[k + 1][0] if k + 1 < len(segments) else np.inf
+            part = f[(f[:, 0] > start) & (f[:, 0] <= end)].copy()
+            part[:, 0] -= start
+            part[:, 1:3] *= sign
+            out.append(part)
+        return out
 
     @staticmethod
     def _composition(rundir: Path, h: float, length: float):
-        """Lower-region particles per bin over the second half of the shear, or None."""
+        """Lower-region particles per bin, frame by frame over the shear (frames x bins), or None."""
         from multiscale.lammps_files import read_ave_chunk
 
         comp = rundir / "composition.dat"
@@ -305,13 +334,12 @@ class LayeredViscometer(Viscometer):
         raw = read_ave_chunk(comp)
         if not len(raw["steps"]):
             return None
-        n_lower = raw["data"][len(raw["steps"]) // 2:, :, raw["columns"].index("density/number")].mean(axis=0)
-        return n_lower * h * length     # 2D number density x bin area = particles per bin
+        return raw["data"][:, :, raw["columns"].index("density/number")] * h * length   # 2D density x bin area
 
     def _steady_stress(self, out: dict, notes: list, model: TwoLayerCouette, rundirs: list[Path]) -> None:
         """Steady wall stress against the exact two-layer stress, and each layer's viscosity by stress / slope."""
         st = self.setup
-        forces = [_read_windows(r / "wall_force.dat") for r in rundirs]
+        forces = [f for r in rundirs for f in self._wall_forces(r)]
         first = model.steady_time / st.plan.dt
         n_steady = min((int(np.sum(f[:, 0] > first)) for f in forces if f.ndim == 2 and f.shape[1] >= 3), default=0)
         if n_steady < STEADY_WINDOWS:
@@ -401,7 +429,9 @@ class LayeredViscometer(Viscometer):
         out: dict = {"units": {"heat_flow": "W per metre of depth (2D)", "heat_flow_per_length": "W/m^2",
                                "temperature_lower": "fraction of the thermal region's kT",
                                "temperature_upper": "fraction of the thermal region's kT",
-                               "interface_velocity": "fraction of U0", "interface_slip": "fraction of U0"}}
+                               "interface_velocity": "fraction of U0", "interface_slip": "fraction of U0",
+                               "transient_rms": "U0 (the mean deviation of every start-up and reversal from its exact "
+                                                "curve; a reversal's velocity deviation, not its half)"}}
         notes = list(res.notes)
         out["interface_velocity_exact"] = model.u_interface_steady / U0
         out["slope_ratio_exact"] = model.slope_ratio
@@ -418,8 +448,9 @@ class LayeredViscometer(Viscometer):
                              f"{model.steady_time:.3g} s: interface estimates from the last 20 % of the profiles")
             u_s = res.u_star[steady].mean(axis=0) * U0
             # the same frames averaged over every step (less thermal noise in the steady part), per replica
-            windows = [w for w in (self._window_profile(r, len(res.t), rows, h) for r in rundirs) if w is not None]
-            if len(windows) == len(rundirs):
+            per_run = [self._window_profiles(r, len(res.t), rows, h) for r in rundirs]
+            windows = [w for ws in per_run if ws is not None for w in ws]
+            if all(ws is not None for ws in per_run):
                 u_s = np.mean([w[steady].mean(axis=0) for w in windows], axis=0)
             lower_bins = (rows >= 1) & (rows <= J - 2)
             upper_bins = (rows >= J + 1) & (rows <= info["rows"] - 2)
@@ -432,7 +463,7 @@ class LayeredViscometer(Viscometer):
                 # wall slips from each layer's own line (the base estimator assumes one line across the gap)
                 res.slip_bottom = f.lower.value + f.lower.slope * (0.0 - yi)
                 res.slip_top = 1.0 - (f.upper.value + f.upper.slope * (d - yi))
-                if len(windows) > 1:   # independent start-ups: their spread is the honest error bar
+                if len(windows) > 1:   # independent start-ups (replicas, half periods): their spread is the error bar
                     per = [interface_fit(y, w[steady].mean(axis=0), yi, d, U0, lower_bins=lower_bins,
                                          upper_bins=upper_bins) for w in windows]
                     for key, vals in (("interface_velocity", [p.interface_velocity for p in per]),
@@ -444,21 +475,38 @@ class LayeredViscometer(Viscometer):
             except ParameterError as exc:
                 notes.append(f"interface fit: {exc}")
             out["u_steady"] = u_s / U0
-            if len(rundirs) > 1:   # each start-up alone against the exact curves: the noise the average removes
+            if len(rundirs) > 1 or st.segments:   # each start-up alone against the exact curves: the noise averaged out
                 from multiscale.viscometer.estimate import read_segments
 
-                per = [read_segments(r, st)[0] for r in rundirs]
-                out["transient_rms_replicas"] = [transient_rms(fr["u"][:len(res.t)] / U0, u_exact) for fr in per
-                                                 if len(fr["t"]) >= len(res.t)]
+                n = len(res.t)
+                # deviation of the measured velocity from the exact curve, in U0: a reversal's frames are
+                # (u + S) / 2 (a start-up of amplitude 2 U0 read as one of U0), so its deviation is twice theirs
+                devs = [(fr["u"][:n] / U0 - u_exact) * (1.0 if k == 0 else 2.0)
+                        for r in rundirs for k, fr in enumerate(read_segments(r, st)) if len(fr["t"]) >= n]
+                out["transient_rms_replicas"] = [float(np.sqrt(np.mean(dv ** 2))) for dv in devs]
+                if st.segments and devs:
+                    out["transient_rms"] = float(np.sqrt(np.mean(np.mean(devs, axis=0) ** 2)))
+                    out["transient_rms_start_ups"] = len(devs)
             self._steady_stress(out, notes, model, rundirs)
         self._packing(out, notes, rundirs)
         comps = [self._composition(r, h, info["length"]) for r in rundirs]
-        comps = [c for c in comps if c is not None]
+        comps = [c for c in comps if c is not None and len(c) >= 2]
         if comps:
-            per_bin = np.mean(comps, axis=0)
-            above = per_bin[J:].sum()
+            n = min(len(c) for c in comps)
+            series = np.mean([c[:n] for c in comps], axis=0)          # frames x bins, replica mean
+            per_bin = series[n // 2:].mean(axis=0)                    # the second half of the shear
             out["lower_particles_per_bin"] = per_bin
-            out["interface_mixing"] = float(above / max(per_bin[:J].sum() + above, 1e-300))
+            out.update(interface_mixing_profile(series, J))
+            out["units"].update(interface_mixing="fraction of the lower layer's particles above the interface plane "
+                                                 "(second half of the shear)",
+                                interface_mixing_first="the same, first tenth of the shear",
+                                interface_mixing_last="the same, last tenth of the shear")
+            if out["interface_mixing_last"] > MIXING_NOTE:
+                notes.append(f"the interface mixes under shear: {out['interface_mixing_first']:.3g} of the lower "
+                             f"layer's particles were above the interface plane at the start of the shear, "
+                             f"{out['interface_mixing_last']:.3g} at its end; the two-layer solution assumes a sharp "
+                             "interface, and a long-sheared, mixed one blows up more often (docs/coupling.md, "
+                             "'Seventh pass'): prefer more replicas to a longer shear or more --reversals")
         kT = info.get("kT")
         rc = info.get("rc")
         if kT:
