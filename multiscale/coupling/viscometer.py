@@ -159,9 +159,10 @@ class LayeredViscometer(Viscometer):
     reversals : int, optional
         Half periods of a square wave per replica (+U0, -U0, ...), each ``duration`` long (default the preset's
         ``half_periods``, 1): every reversal starts from the steady state of the half period before, a start-up
-        of twice the amplitude at the cost of one ``duration`` and no new thermalisation, so the start-up fit's
-        thermal noise falls about as 1 / (2 sqrt(reversals)) per replica.  The steady estimators average every
-        half period's steady part (sign-corrected).
+        of twice the amplitude at the cost of one ``duration`` and no new thermalisation, so a replica holds the
+        transient information of about 4 K - 3 start-ups from rest.  The steady estimators average every half
+        period's steady part (sign-corrected).  It reads the cell about its sheared state, which need not be its
+        rest state, and a long shear mixes the interface (docs/coupling.md, "Seventh pass").
     room_probe : bool, optional
         Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing under
         shear, and give a layer whose framework offers a room option (``Region.room_option``) and which is packed
