@@ -44,8 +44,8 @@ STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress e
 #: a layer's bulk packing this far from its lattice's is noted (and, with a room option, given room)
 PACKING_TOLERANCE = 0.03
 #: lower-layer fraction above the interface at the end of the shear beyond which a note warns: the same-fluid
-#: reference cell goes from ~0.02 to ~0.06 over its 2.5 steady times, and to 0.25 over 9.6 (its two blow-ups
-#: under long shear came at ~0.1-0.13; docs/coupling.md, "Seventh pass")
+#: reference cell (Newtonian SPH layer) goes from ~0.02 to ~0.06 over its 2.5 steady times and to 0.27 over 9.6;
+#: its blow-ups under long shear came with 0.11-0.21 mixed in (docs/coupling.md, "Seventh pass")
 MIXING_NOTE = 0.10
 
 
