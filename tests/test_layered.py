@@ -428,6 +428,8 @@ def test_a_reversed_wall_drags_the_fluid_the_other_way_and_each_half_period_is_a
     assert all(np.mean(p[:, 2]) < 0 for p in parts)    # sign-corrected: every half period reads forward
     L = res.layered
     assert L["transient_rms_start_ups"] == 3 and len(L["transient_rms_replicas"]) == 3
+    assert L["nu_fit_from_rest_start_ups"] == 1 and L["nu_fit_reversals_start_ups"] == 2
+    assert L["nu_fit_from_rest"] > 0 and L["nu_fit_reversals"] > 0
     assert len(res.as_dict()["nu_replicas"]) == 3
     assert 0.0 <= L["interface_mixing_first"] <= 1.0 and 0.0 <= L["interface_mixing_last"] <= 1.0
 

@@ -337,6 +337,38 @@ class LayeredViscometer(Viscometer):
             return None
         return raw["data"][:, :, raw["columns"].index("density/number")] * h * length   # 2D density x bin area
 
+    def _fit_by_protocol(self, out: dict, notes: list, res: ViscometerResult, segs: list, n: int) -> None:
+        """With reversals: the start-up fit of the half periods from rest and of the reversals apart.
+
+        The two read the cell from different states (at rest, sheared); in the same-fluid reference cell they
+        differ by 3.4 sigma (0.907 and 1.055 x target; docs/coupling.md, "Seventh pass").
+        """
+        from multiscale import couette
+
+        st = self.setup
+        for key, pick in (("from_rest", lambda k: k == 0), ("reversals", lambda k: k > 0)):
+            sel = [fr for k, fr in segs if pick(k)]
+            if not sel:
+                continue
+            u = np.mean([fr["u"][:n] for fr in sel], axis=0)
+            try:
+                f = couette.fit_profiles(res.t[:n], res.y_star * st.gap, u, st.gap, st.wall_speed, lag=True,
+                                         solution=st.solution)
+            except ParameterError as exc:
+                notes.append(f"start-up fit of the {key.replace('_', ' ')} half periods: {exc}")
+                continue
+            per = [v for k, v in zip((k for k, _ in segs), res.nu_replicas) if pick(k) and math.isfinite(v)]
+            err = float(np.std(per, ddof=1) / math.sqrt(len(per))) if len(per) > 1 else float("nan")
+            out[f"nu_fit_{key}"], out[f"nu_fit_{key}_stderr"] = f.nu, max(err, f.nu_stderr)
+            out[f"nu_fit_{key}_start_ups"] = len(sel)
+            out["units"][f"nu_fit_{key}"] = "m^2/s (the lower layer's, as nu_fit)"
+        a, b = out.get("nu_fit_from_rest"), out.get("nu_fit_reversals")
+        ea, eb = out.get("nu_fit_from_rest_stderr"), out.get("nu_fit_reversals_stderr")
+        if a and b and ea and eb and math.isfinite(ea) and math.isfinite(eb) and abs(a - b) > 2 * math.hypot(ea, eb):
+            notes.append(f"the start-ups from rest fit nu = {a / res.nu_target:.3g} x target, the reversals "
+                         f"{b / res.nu_target:.3g} x: the cell answers differently from rest and about its sheared "
+                         "state (nu_fit mixes both)")
+
     def _steady_stress(self, out: dict, notes: list, model: TwoLayerCouette, rundirs: list[Path]) -> None:
         """Steady wall stress against the exact two-layer stress, and each layer's viscosity by stress / slope."""
         st = self.setup
@@ -482,12 +514,13 @@ class LayeredViscometer(Viscometer):
                 n = len(res.t)
                 # deviation of the measured velocity from the exact curve, in U0: a reversal's frames are
                 # (u + S) / 2 (a start-up of amplitude 2 U0 read as one of U0), so its deviation is twice theirs
-                devs = [(fr["u"][:n] / U0 - u_exact) * (1.0 if k == 0 else 2.0)
-                        for r in rundirs for k, fr in enumerate(read_segments(r, st)) if len(fr["t"]) >= n]
+                segs = [(k, fr) for r in rundirs for k, fr in enumerate(read_segments(r, st)) if len(fr["t"]) >= n]
+                devs = [(fr["u"][:n] / U0 - u_exact) * (1.0 if k == 0 else 2.0) for k, fr in segs]
                 out["transient_rms_replicas"] = [float(np.sqrt(np.mean(dv ** 2))) for dv in devs]
                 if st.segments and devs:
                     out["transient_rms"] = float(np.sqrt(np.mean(np.mean(devs, axis=0) ** 2)))
                     out["transient_rms_start_ups"] = len(devs)
+                    self._fit_by_protocol(out, notes, res, segs, n)
             self._steady_stress(out, notes, model, rundirs)
         self._packing(out, notes, rundirs)
         comps = [self._composition(r, h, info["length"]) for r in rundirs]
