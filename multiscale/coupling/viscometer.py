@@ -341,7 +341,7 @@ class LayeredViscometer(Viscometer):
         """With reversals: the start-up fit of the half periods from rest and of the reversals apart.
 
         The two read the cell from different states (at rest, sheared); in the same-fluid reference cell they
-        differ by 3.4 sigma (0.907 and 1.055 x target; docs/coupling.md, "Seventh pass").
+        differ by 2.4 sigma (0.905 and 1.007 x target; docs/coupling.md, "Seventh pass").
         """
         from multiscale import couette
 
