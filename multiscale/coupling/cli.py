@@ -127,7 +127,7 @@ def run_layered(args) -> int:
         return 0
     L = res.layered
     halves = visc.setup.info.get("half_periods", 1)
-    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {res.replicas} replica(s)"
+    print(f"layered viscometer: {res.extra['lower']} below, {res.extra['upper']} above; {len(visc.setup.seeds)} replica(s)"
           + (f" x {halves} half periods" if halves > 1 else "") + f" x {res.n_particles} particles, "
           f"{res.n_steps} steps of dt = {res.dt:.3g} s ({res.plan['limiting']}), {res.wall_time:.1f} s")
     print(f"  nu_fit = {res.nu_fit:.4g} ± {res.nu_fit_stderr:.2g} m^2/s (lower target {res.nu_target:.4g}), "
