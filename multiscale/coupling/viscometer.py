@@ -359,7 +359,9 @@ class LayeredViscometer(Viscometer):
                 continue
             per = [v for k, v in zip((k for k, _ in segs), res.nu_replicas) if pick(k) and math.isfinite(v)]
             err = float(np.std(per, ddof=1) / math.sqrt(len(per))) if len(per) > 1 else float("nan")
-            out[f"nu_fit_{key}"], out[f"nu_fit_{key}_stderr"] = f.nu, max(err, f.nu_stderr)
+            # the start-ups' spread when there are several (the honest error), never below the fit's own
+            out[f"nu_fit_{key}"] = f.nu
+            out[f"nu_fit_{key}_stderr"] = max(err, f.nu_stderr) if math.isfinite(err) else f.nu_stderr
             out[f"nu_fit_{key}_start_ups"] = len(sel)
             out["units"][f"nu_fit_{key}"] = "m^2/s (the lower layer's, as nu_fit)"
         a, b = out.get("nu_fit_from_rest"), out.get("nu_fit_reversals")
