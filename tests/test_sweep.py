@@ -76,6 +76,27 @@ def test_grid_is_cartesian_and_hashes_are_stable():
     assert json.loads(pts[0].canonical_json())["version"]
 
 
+def test_encoded_parameter_points_carry_the_dimension_into_the_cell():
+    """A point of encoded parameters (q1, c0 given, no viscosity) in 3D builds the 3D cell: it used to be
+    refused ("dimension are not sph parameters"), so a 3D (q1, N) grid could not be swept."""
+    from multiscale.sweep.run import _viscometer
+    from multiscale.frameworks.sph import viscosity_model
+    from multiscale import viscosity_model as vm
+
+    cells = {}
+    for dim in (2, 3):
+        p = sweep.grid("sph", [("q1", [5.0])], fixed={"density": 900.0, "c0": 0.545, "dimension": dim,
+                                                       "resolution": 8})[0]
+        s = _viscometer(p, max_wall_time=None, workdir=None).setup
+        cells[dim] = s
+        assert s.info["dimension"] == dim
+        # the expected viscosity is the dimension's own model at the given parameters
+        assert s.nu_expected == pytest.approx(vm.predict(viscosity_model(dim), 5.0, 0.545, 1e-3 / 8), rel=1e-9)
+    # the 3D cell is the 2D one extruded over its depth layers
+    depth = cells[3].n_particles / cells[2].n_particles
+    assert depth == round(depth) and depth >= 3
+
+
 def test_control_variables_design_has_31_points_around_the_quick_cell():
     pts = sweep.control_variables("sph")
     assert len(pts) == 31 and len({p.key for p in pts}) == 31

@@ -46,10 +46,12 @@ def _viscometer(point: Point, *, max_wall_time: float | None, workdir: Path | No
         if resolution is not None:
             x["spacing"] = float(f"{geom.get('gap', 1e-3) / resolution:.12g}")
         params = {k: v for k, v in x.items() if k in fw.PARAMS}
-        extra = sorted(set(x) - set(params))
+        # the framework's options that are not geometry (sph: dimension) shape the cell of encoded parameters too
+        opts = {k: v for k, v in x.items() if k in fw.OPTIONS and k not in params}
+        extra = sorted(set(x) - set(params) - set(opts))
         if extra:
             raise ParameterError(f"{', '.join(extra)} are not {point.framework} parameters")
-        enc = generic(None, framework=point.framework, params=params, **geom)
+        enc = generic(None, framework=point.framework, params=params, **geom, **opts)
     seed = int(runkw.pop("seed", 1))
     return Viscometer(enc, gap=geom.get("gap"), wall_speed=geom.get("wall_speed"), preset=point.preset, seed=seed,
                       max_wall_time=max_wall_time, workdir=workdir, progress=False, **runkw)
