@@ -23,6 +23,26 @@ The model file ``data/sph_viscosity_model.json`` holds, per dimension::
 
 ``exponents`` may be absent (old files): all 1.  :func:`predict` and
 :func:`invert_q1` are what :mod:`multiscale.frameworks.sph` uses.
+
+A third form, ``"local"``, is a response surface around the calibration's
+centre for data whose residual is structured (``fit(..., force="local")``):
+
+.. math::
+
+    \\ln\\frac{\\hat\\nu}{q_1 c_0 h} = g_0 + g_1 x + g_2 x^2 + g_3 z + g_4 z^2,
+    \\qquad x = \\ln\\frac{c_0}{c_{ref}}, \\quad z = \\ln\\frac{s}{s_{ref}},
+    \\quad s = \\frac{q_1 h}{d}
+
+with *d* the Couette gap (m).  ``s`` is, up to the constant C, the ratio
+:math:`\\hat\\nu/(c_0 d)` of the sound crossing time :math:`d/c_0` to the
+viscous time :math:`d^2/\\hat\\nu`; it is what the 3D residual follows (a
+(q1, N) grid at fixed c0 reads :math:`\\hat\\nu/(q_1 c_0 h)` = 0.146, 0.154,
+0.159 for s = 0.31, 0.62, 1.25 at N = 16, and 0.149 … 0.154 along N = 5 … 24
+at fixed s: ``docs/viscometer.md``).  A resolution ladder at fixed c0 and
+target holds both x and z, so it sees only the discretisation.  The local
+form stores ``"local": {"g": [...], "c_ref": ..., "s_ref": ...}``; outside
+the calibrated range of x and z the surface is held at its edge (never
+extrapolated as a quadratic).
 """
 
 from __future__ import annotations
@@ -36,9 +56,11 @@ import numpy as np
 
 from multiscale.errors import ParameterError
 
-__all__ = ["exponents", "predict", "invert_q1", "invert_c0", "describe", "fit", "write_model", "MODEL_KEYS"]
+__all__ = ["exponents", "log_slopes", "predict", "invert_q1", "invert_c0", "describe", "fit", "write_model", "MODEL_KEYS",
+           "REFERENCE_GAP"]
 
 MODEL_KEYS = ("q1", "c0", "spacing")
+REFERENCE_GAP = 1e-3     # m: the calibration cells' gap, assumed where a caller or a point gives none
 _DEMAND_SIGMA = 3.0      # an exponent must be this many standard errors from 1 ...
 _DEMAND_ABS = 0.03       # ... and this far from 1 in absolute terms ...
 _DEMAND_RMS = 0.03       # ... and the linear model's RMS relative residual above this, for the power law
@@ -50,24 +72,80 @@ def exponents(model: Mapping) -> dict:
     return {k: float(e.get(k, 1.0)) for k in MODEL_KEYS}
 
 
-def predict(model: Mapping, q1: float, c0: float, spacing: float) -> float:
-    """Predicted kinematic viscosity (m²/s) of an SPH fluid with *q1* (-), *c0* (m/s), *spacing* (m)."""
+def _local_factor(model: Mapping, q1: float, c0: float, spacing: float, gap: float | None) -> float:
+    """exp of the local surface (see the module docstring): nu / (q1 c0 h) of the ``local`` form."""
+    loc = model["local"]
+    g = [float(v) for v in loc["g"]]
+    x = math.log(c0 / float(loc["c_ref"]))
+    z = math.log(q1 * spacing / float(gap or REFERENCE_GAP) / float(loc["s_ref"]))
+    x = min(max(x, loc["x_range"][0]), loc["x_range"][1])   # held at the calibrated edge
+    z = min(max(z, loc["z_range"][0]), loc["z_range"][1])
+    return math.exp(g[0] + g[1] * x + g[2] * x * x + g[3] * z + g[4] * z * z)
+
+
+def _is_local(model: Mapping) -> bool:
+    return model.get("form") == "local" and "local" in model
+
+
+def predict(model: Mapping, q1: float, c0: float, spacing: float, gap: float | None = None) -> float:
+    """Predicted kinematic viscosity (m²/s) of an SPH fluid with *q1* (-), *c0* (m/s), *spacing* (m).
+
+    *gap* (m, default :data:`REFERENCE_GAP`) is read by the ``local`` form only.
+    """
+    if _is_local(model):
+        return q1 * c0 * spacing * _local_factor(model, q1, c0, spacing, gap)
     e = exponents(model)
     return float(model["C"]) * q1 ** e["q1"] * c0 ** e["c0"] * spacing ** e["spacing"]
 
 
-def invert_q1(model: Mapping, nu: float, c0: float, spacing: float) -> float:
-    """The ``q1`` (-) that gives kinematic viscosity *nu* (m²/s) at *c0* (m/s) and *spacing* (m)."""
+def log_slopes(model: Mapping, q1: float, c0: float, spacing: float, gap: float | None = None) -> dict:
+    """:math:`\\partial\\ln\\hat\\nu/\\partial\\ln x` for x = q1, c0 at this state (the exponents of a
+    linear or power-law model; the local surface's slopes, 1 where it is held at its edge)."""
+    if not _is_local(model):
+        e = exponents(model)
+        return {"q1": e["q1"], "c0": e["c0"]}
+    loc = model["local"]
+    g = [float(v) for v in loc["g"]]
+    x = math.log(c0 / float(loc["c_ref"]))
+    z = math.log(q1 * spacing / float(gap or REFERENCE_GAP) / float(loc["s_ref"]))
+    inside = (lambda v, r: r[0] <= v <= r[1])
+    return {"q1": 1.0 + ((g[3] + 2 * g[4] * z) if inside(z, loc["z_range"]) else 0.0),
+            "c0": 1.0 + ((g[1] + 2 * g[2] * x) if inside(x, loc["x_range"]) else 0.0)}
+
+
+def _check_nu(nu: float) -> None:
     if not (nu > 0 and math.isfinite(nu)):
         raise ParameterError(f"kinematic viscosity must be positive and finite, got {nu!r} m^2/s")
+
+
+def _solve(f, guess: float) -> float:
+    """Root of the increasing function *f* of ln(x) near *guess* (the local form; a bracket grown by 2x)."""
+    from scipy.optimize import brentq
+
+    lo, hi = math.log(guess) - 0.7, math.log(guess) + 0.7
+    for _ in range(40):
+        if f(lo) < 0 < f(hi):
+            return math.exp(brentq(f, lo, hi, xtol=1e-13))
+        lo, hi = lo - 0.7, hi + 0.7
+    raise ParameterError("the local viscosity model cannot be inverted here (not monotone over the range)")
+
+
+def invert_q1(model: Mapping, nu: float, c0: float, spacing: float, gap: float | None = None) -> float:
+    """The ``q1`` (-) that gives kinematic viscosity *nu* (m²/s) at *c0* (m/s), *spacing* (m) [and *gap* (m)]."""
+    _check_nu(nu)
+    if _is_local(model):
+        guess = nu / (float(model["C"]) * c0 * spacing)
+        return _solve(lambda lq: math.log(predict(model, math.exp(lq), c0, spacing, gap) / nu), guess)
     e = exponents(model)
     return (nu / (float(model["C"]) * c0 ** e["c0"] * spacing ** e["spacing"])) ** (1.0 / e["q1"])
 
 
-def invert_c0(model: Mapping, nu: float, q1: float, spacing: float) -> float:
-    """The ``c0`` (m/s) that gives kinematic viscosity *nu* (m²/s) at *q1* (-) and *spacing* (m)."""
-    if not (nu > 0 and math.isfinite(nu)):
-        raise ParameterError(f"kinematic viscosity must be positive and finite, got {nu!r} m^2/s")
+def invert_c0(model: Mapping, nu: float, q1: float, spacing: float, gap: float | None = None) -> float:
+    """The ``c0`` (m/s) that gives kinematic viscosity *nu* (m²/s) at *q1* (-), *spacing* (m) [and *gap* (m)]."""
+    _check_nu(nu)
+    if _is_local(model):
+        guess = nu / (float(model["C"]) * q1 * spacing)
+        return _solve(lambda lc: math.log(predict(model, q1, math.exp(lc), spacing, gap) / nu), guess)
     e = exponents(model)
     return (nu / (float(model["C"]) * q1 ** e["q1"] * spacing ** e["spacing"])) ** (1.0 / e["c0"])
 
@@ -75,7 +153,11 @@ def invert_c0(model: Mapping, nu: float, q1: float, spacing: float) -> float:
 def describe(model: Mapping) -> str:
     """One-line formula of *model* with its validity ranges (for ``relation`` strings)."""
     e = exponents(model)
-    if all(abs(v - 1.0) < 1e-12 for v in e.values()):
+    if _is_local(model):
+        loc = model["local"]
+        formula = (f"nu = q1 c0 h G(c0, s = q1 h/d), G = {float(model['C']):.4g} at c0 = {loc['c_ref']:.3g} m/s, "
+                   f"s = {loc['s_ref']:.3g} (local quadratic in ln c0, ln s)")
+    elif all(abs(v - 1.0) < 1e-12 for v in e.values()):
         formula = f"nu = {float(model['C']):.4g} q1 c0 h"
     else:
         formula = (f"nu = {float(model['C']):.4g} q1^{e['q1']:.3f} c0^{e['c0']:.3f} h^{e['spacing']:.3f}")
@@ -153,6 +235,8 @@ def fit(rows: Sequence[Mapping], *, estimator: str = "nu_fit", dimension: int = 
             ex[k], ex_err[k] = float(coef[1 + i]), float(err[1 + i])
         power = {"C": math.exp(coef[0]), "C_rel_stderr": float(err[0]), "exponents": ex, "exponent_stderr": ex_err}
 
+    local = _fit_local(rows)
+
     def rel(r_log):
         return np.expm1(-np.asarray(r_log))  # predicted/measured - 1 ... sign: (pred - meas)/meas
 
@@ -167,13 +251,18 @@ def fit(rows: Sequence[Mapping], *, estimator: str = "nu_fit", dimension: int = 
     if choice == "power" and power is None:
         raise ParameterError("a power-law fit needs more points than varied parameters + 1; "
                              "use --force linear or add points")
-    chosen = power if choice == "power" else linear
-    model = {"C": chosen["C"], "exponents": chosen["exponents"]}
+    if choice == "local" and local is None:
+        raise ParameterError("a local fit needs at least 3 levels of c0 and of q1 h/d and more than 5 points; "
+                             "use --force linear or add points")
+    chosen = {"power": power, "local": local}.get(choice) or linear
+    model = {"C": chosen["C"], "exponents": chosen["exponents"], "form": choice}
+    if choice == "local":
+        model["local"] = chosen["local"]
     valid = {k: [float(min(r[k] for r in rows)), float(max(r[k] for r in rows))] for k in MODEL_KEYS}
     model["valid"] = valid
     pts = []
     for r in rows:
-        pred = predict(model, r["q1"], r["c0"], r["spacing"])
+        pred = predict(model, r["q1"], r["c0"], r["spacing"], r.get("gap"))
         pts.append({**{k: r[k] for k in r if k in (*MODEL_KEYS, "hash", "nu_fit_stderr", "gap", "wall_speed")},
                     "nu": r["nu"], "predicted": pred, "relative_residual": pred / r["nu"] - 1.0})
     resid = np.array([p["relative_residual"] for p in pts])
@@ -190,14 +279,37 @@ def fit(rows: Sequence[Mapping], *, estimator: str = "nu_fit", dimension: int = 
         "alternatives": {
             "linear": {**linear, "rms_relative_residual": rms_lin},
             **({"power": {**power, "rms_relative_residual": rms_pow}} if power is not None else {}),
+            **({"local": local} if local is not None else {}),
         },
         "choice_rule": (f"power law only if an exponent is > {_DEMAND_SIGMA:g} stderr and > {_DEMAND_ABS:g} "
                         f"from 1 and the linear RMS residual exceeds {_DEMAND_RMS:.0%}"),
         "points": pts,
         "dimension": dimension,
     }
+    if choice == "local":
+        out["local"] = chosen["local"]
     out["relation"] = f"calibrated ({choice}, {len(pts)} viscometer points, {estimator}): " + describe(out)
     return out
+
+
+def _fit_local(rows: Sequence[Mapping]) -> dict | None:
+    """The ``local`` response surface (module docstring) fitted by least squares, or None if the points
+    do not hold 3 levels of both c0 and s = q1 h/d."""
+    c0 = np.array([float(r["c0"]) for r in rows])
+    s = np.array([float(r["q1"]) * float(r["spacing"]) / float(r.get("gap") or REFERENCE_GAP) for r in rows])
+    y = np.log(np.array([float(r["nu"]) / (float(r["q1"]) * float(r["c0"]) * float(r["spacing"]))
+                         for r in rows]))
+    if len(rows) <= 5 or len(np.unique(np.round(np.log(c0), 6))) < 3 or len(np.unique(np.round(np.log(s), 6))) < 3:
+        return None
+    c_ref, s_ref = float(np.exp(np.mean(np.log(c0)))), float(np.exp(np.mean(np.log(s))))
+    x, z = np.log(c0 / c_ref), np.log(s / s_ref)
+    A = np.column_stack([np.ones_like(x), x, x * x, z, z * z])
+    g, g_err, res = _lstsq(A, y)
+    loc = {"g": [float(v) for v in g], "g_stderr": [float(v) for v in g_err], "c_ref": c_ref, "s_ref": s_ref,
+           "x_range": [float(x.min()), float(x.max())], "z_range": [float(z.min()), float(z.max())]}
+    rms = float(np.sqrt(np.mean(np.expm1(-res) ** 2)))
+    return {"C": float(math.exp(g[0])), "exponents": {k: 1.0 for k in MODEL_KEYS}, "local": loc,
+            "rms_relative_residual": rms}
 
 
 def write_model(path: str | Path, entry: Mapping, *, dimension: int = 2, provenance: Mapping | None = None) -> Path:

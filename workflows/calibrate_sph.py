@@ -51,7 +51,10 @@ DESIGN_3D = ((None, 1.0, 10.0, 0.2, 16), ("q1", 0.5, 5.0, 0.2, 16), ("q1", 2.0, 
              ("c0", 0.5, 10.0, 0.1, 16), ("c0", 2.0, 10.0, 0.4, 16), ("spacing", 16 / 12, 10.0, 0.2, 12),
              ("spacing", 16 / 20, 10.0, 0.2, 20),
              # the c0 of a 3D oil (nu = 5.2e-5 at q1 = 10, h = d/16: c0 = 0.55 m/s) lay outside [0.1, 0.4]
-             ("c0", 3.0, 10.0, 0.6, 16), ("c0", 4.0, 10.0, 0.8, 16))
+             ("c0", 3.0, 10.0, 0.6, 16), ("c0", 4.0, 10.0, 0.8, 16),
+             # q1 at the 3D oil's c0: the residual follows s = q1 h/d (the ratio of the sound crossing time to
+             # the viscous time), which a resolution ladder at fixed c0 holds; these three pin it there
+             ("s", 0.5, 5.0, 0.545, 16), ("s", 1.0, 10.0, 0.545, 16), ("s", 2.0, 20.0, 0.545, 16))
 
 
 def sweep_3d(out: Path, log=print) -> list[dict]:
@@ -129,7 +132,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-wall-time", type=float, default=600.0, help="refuse points predicted longer (s)")
     ap.add_argument("--estimator", choices=("nu_fit", "nu_half"), default="nu_fit")
     ap.add_argument("--tolerance", type=float, default=0.05, help="largest accepted relative residual")
-    ap.add_argument("--force", choices=("linear", "power"), help="skip the linear/power-law choice")
+    ap.add_argument("--force", choices=("linear", "power", "local"),
+                    help="skip the linear/power-law choice (local: the response surface in ln c0 and ln q1 h/d)")
     ap.add_argument("--model", default=str(ROOT / "data" / "sph_viscosity_model.json"))
     ap.add_argument("--no-write", action="store_true", help="fit and report, leave the model file alone")
     ap.add_argument("--check", help="closed-loop targets NU1,NU2,... (m^2/s) to verify after the refit")

@@ -20,6 +20,7 @@ with :math:`C` from the calibrated model in ``data/sph_viscosity_model.json``
 from __future__ import annotations
 
 import json
+import math
 
 from multiscale import viscosity_model as _vm
 from multiscale._paths import data_dir
@@ -147,17 +148,28 @@ class SPH(Framework):
                 "the second route is the viscometer's steady wall shear stress (nu_stress)")
 
     def model_signature(self) -> dict:
-        """C and exponents of the calibrated 2D model: another model turns a target into other q1/c0."""
-        m = self.model(2)
-        return {"C": float(f"{float(m['C']):.12g}"),
-                "exponents": {k: float(f"{v:.12g}") for k, v in _vm.exponents(m).items()}}
+        """C and exponents of the calibrated 2D model (and the 3D model's, when it is not linear): another
+        model turns a target into other q1/c0."""
+        def sig(m):
+            out = {"C": float(f"{float(m['C']):.12g}"),
+                   "exponents": {k: float(f"{v:.12g}") for k, v in _vm.exponents(m).items()}}
+            if m.get("form") == "local":
+                out["local"] = [float(f"{v:.12g}") for v in m["local"]["g"]]
+            return out
+
+        s = sig(self.model(2))
+        m3 = self.model(3)
+        if m3.get("form") not in (None, "linear"):   # a linear 3D model kept the 2D-only signature (old hashes)
+            s["3d"] = sig(m3)
+        return s
 
     def viscosity_knobs(self, enc) -> list[Knob]:
         """q1 within the calibrated range of the model, then c0 between the Mach floor and 3x the grip limit."""
         model = self.model(int(enc.numerics.get("dimension", 2)))
         valid = model.get("valid", {})
         q_lo, q_hi = valid.get("q1", (0.5, 200.0))
-        ex = _vm.exponents(model)
+        p = enc.params
+        ex = _vm.log_slopes(model, float(p["q1"]), float(p["c0"]), float(p["spacing"]), enc.numerics.get("gap"))
         U0 = float(enc.numerics.get("wall_speed", 1e-3))
         c_lo = U0 / MACH_TARGET
         c_hi = max(c_lo, valid.get("c0", (c_lo, 10 * c_lo))[1])
@@ -165,6 +177,19 @@ class SPH(Framework):
                      why_bounded="calibrated range of the viscosity model"),
                 Knob("c0", float(c_lo), float(c_hi), exponent=float(ex.get("c0", 1.0)), unit="m/s",
                      why_bounded=f"Mach U0/c0 <= {MACH_TARGET} below, calibrated range above")]
+
+    def corrected(self, enc, factor: float, knobs=None):
+        """:meth:`Framework.corrected` with the model's local slopes, repeated until the predicted viscosity
+        has moved by *factor* (one pass for a linear or power-law model; a few for the local surface)."""
+        target = float(enc.nu_predicted) * float(factor)
+        out, note = super().corrected(enc, factor, knobs)
+        for _ in range(8):
+            left = target / float(out.nu_predicted)
+            if abs(math.log(left)) < 1e-13:
+                break
+            out, _ = super().corrected(out, left, None)
+        changed = {k: out.params[k] for k in ("q1", "c0") if out.params[k] != enc.params[k]}
+        return out, (", ".join(f"{k} = {v:.6g}" for k, v in changed.items()) or note)
 
     def systematic_uncertainty(self, enc, setup) -> dict:
         """The calibrated model's RMS residual (what a model-encoded fluid is expected to miss its target by)."""
@@ -204,16 +229,16 @@ class SPH(Framework):
         c0_floor = U0 / MACH_TARGET
         if o.get("mach"):
             c0 = U0 / o["mach"]
-            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h)
+            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h, d)
         elif "c0" in given:
             c0 = o["c0"]
-            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h)
+            q1 = o["q1"] if "q1" in given else _vm.invert_q1(model, nu, c0, h, d)
         else:
             q1 = o["q1"] if "q1" in given else model.get("q1_centre", Q1_CENTRE)
-            c0 = _vm.invert_c0(model, nu, q1, h)
+            c0 = _vm.invert_c0(model, nu, q1, h, d)
             if c0 < c0_floor:
                 c0 = c0_floor
-                q1 = _vm.invert_q1(model, nu, c0, h)
+                q1 = _vm.invert_q1(model, nu, c0, h, d)
         # a preset that sets another kernel (seed-table4) wins; the built-in default defers to the class's
         # KERNEL_FACTOR, which a subclassed framework (tests/plugin_example) may change
         kf = float(pr.get("kernel_factor", self.KERNEL_FACTOR))
@@ -296,7 +321,7 @@ class SPH(Framework):
         h, c0, q1 = p["spacing"], p["c0"], p["q1"]
         if p.get("kernel_radius") is None:
             p["kernel_radius"] = self.KERNEL_FACTOR * h
-        nu = _vm.predict(model, q1, c0, h)
+        nu = _vm.predict(model, q1, c0, h, o.get("gap"))
         mu = p.get("viscosity_newtonian")
         if mu is not None:   # Newtonian route: the physical part is an input, q1 adds its calibrated part
             nu += float(mu) / float(p["density"])
