@@ -40,11 +40,13 @@ def test_one_plus_rho_G_equals_compressibility(tmp_path):
     from multiscale.analysis import KirkwoodBuff
     from multiscale.engine import run_deck
 
-    # route 1: dP/drho from NVT runs at five densities (N = 2048)
-    rhos = RHO * np.array([0.94, 0.97, 1.0, 1.03, 1.06])
+    # route 1: dP/drho from NVT runs at three densities (N = 2048): the quadratic through them is the
+    # central difference, whose curvature error cancels; 25,000 steps give dP/drho to ~1.1 % (five densities
+    # x 40,000 steps took 2.4x longer for a tolerance of 10 %)
+    rhos = RHO * np.array([0.94, 1.0, 1.06])
     P, Perr = [], []
     for k, rho in enumerate(rhos):
-        res = run_deck(lj_deck(8, rho, 40000, 100 + k), tmp_path / f"p{k}")
+        res = run_deck(lj_deck(8, rho, 25000, 100 + k), tmp_path / f"p{k}")
         p = np.asarray(res.thermo[-1]["Press"])
         P.append(p.mean())
         blocks = np.array_split(p, 10)

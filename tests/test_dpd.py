@@ -156,10 +156,16 @@ def test_water_viscometer_and_green_kubo_agree():
 
 @pytest.mark.slow
 def test_viscosity_rises_with_gamma():
-    # kinetic theory predicts a minimum near gamma ~ 7 (its kinetic part ~ 1/gamma is overestimated);
-    # the measured viscosity rises monotonically, dominated by the dissipative part ~ gamma
-    nus = [Viscometer(gw(gamma=g), replicas=2).run().extra["nu_stress"] for g in (4.5, 9.0, 18.0)]
-    assert nus[0] < nus[1] < nus[2], nus
+    # kinetic theory (Groot-Warren) predicts nu(gamma = 18) below nu(4.5): its kinetic part ~ 1/gamma is
+    # overestimated, so it falls through a minimum near gamma ~ 7; the measured viscosity rises, dominated by
+    # the dissipative part ~ gamma: 0.373 / 0.275 = 1.35 (docs/dpd.md), 8 of one replica's ~3 % stress-route
+    # errors (combined); the middle point (gamma 9, 1.13) is in the docs' table, not worth 3 minutes of CI here
+    from multiscale.frameworks.dpd_theory import kinetic_nu
+
+    nus = [Viscometer(gw(gamma=g), replicas=1).run().extra["nu_stress"] for g in (4.5, 18.0)]
+    theory = [kinetic_nu(g, 3.0) for g in (4.5, 18.0)]
+    assert theory[1] < theory[0], theory
+    assert nus[1] > nus[0], (nus, theory)            # rises, where the theory falls by 12 %
 
 
 @pytest.mark.slow

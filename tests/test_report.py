@@ -158,6 +158,23 @@ def test_viscometer_report_in_3d_runs_the_3d_cell(tmp_path):
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "no").exists()
 
 
+@pytest.mark.slow
+def test_3d_ladder_error_against_the_target_falls_monotonically(tmp_path):
+    """Issue 12 item 3 in 3D, on the coarse half of the ladder (N = 5-12, ~20 s): the error against the
+    target shrinks rung by rung and stays on one side.  The linear 3D model failed exactly here (-2.54,
+    -1.38, -0.29, +0.55 %: its limit sat +0.76 % above the target); the local model reads -3.40, -2.24,
+    -1.16, -0.32 % (docs/viscometer.md).  The steps between rungs (~1 %) are 3x the rungs' fit errors.
+    The order needs the fine rungs (N = 16, 24: 3.4 min more); it is measured in the docs' full ladder."""
+    res = report.viscometer_report(tmp_path, fluid="oil", resolutions=(5, 6, 8, 12), workers=1, log=None,
+                                   dimension=3)
+    rows = sorted(res["rows"], key=lambda r: r["resolution"])
+    assert all(r["status"] == "done" for r in rows), rows
+    err = [r["err_fit_target"] for r in rows]
+    assert all(e < 0 for e in err), err                                  # approached from one side
+    assert all(abs(b) < abs(a) for a, b in zip(err, err[1:])), err        # monotone
+    assert abs(err[-1]) < 0.01, err                                       # the 1 % rung exists by N = 12
+
+
 @pytest.mark.skipif(not HAVE_MIXTURE, reason="data/martini_mixture.gro/.xtc not shipped yet")
 def test_kbi_report_on_the_shipped_mixture(tmp_path):
     res = report.kbi_report(tmp_path, frames=(2, 4), log=None, nbins=60)
