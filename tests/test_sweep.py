@@ -95,6 +95,9 @@ def test_encoded_parameter_points_carry_the_dimension_into_the_cell():
     # the 3D cell is the 2D one extruded over its depth layers
     depth = cells[3].n_particles / cells[2].n_particles
     assert depth == round(depth) and depth >= 3
+    # and the CLI can say it: --set dimension=3 (an int), --vary dimension=2,3
+    assert sweep.parse_set("sph", "dimension=3") == ("dimension", 3)
+    assert sweep.parse_vary("sph", "dimension=2,3") == ("dimension", [2, 3])
 
 
 def test_control_variables_design_has_31_points_around_the_quick_cell():

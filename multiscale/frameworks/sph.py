@@ -60,7 +60,8 @@ def viscosity_model(dimension: int = 2) -> dict:
 SWEEP_UNITS = {"q1": "-", "c0": "m/s", "spacing": "m", "gap": "m", "wall_speed": "m/s", "density": "kg/m^3",
                "viscosity": "m^2/s", "resolution": "particles across the gap", "seed": "-", "duration": "Fo",
                "tolerance": "-", "kernel_radius": "m", "contact_stiffness": "Pa", "dt": "s",
-               "solid_fraction": "-", "particle_radius": "m", "configurations": "-", "length_ratio": "-"}
+               "solid_fraction": "-", "particle_radius": "m", "configurations": "-", "length_ratio": "-",
+               "dimension": "-"}
 
 
 class SPH(Framework):

@@ -34,7 +34,7 @@ ALIASES = {"U0": "wall_speed", "u0": "wall_speed", "d": "gap", "h": "spacing", "
            "rho": "density", "l0": "spacing"}
 _GEOMETRY = ("gap", "wall_speed")
 _RUN = ("seed", "duration", "tolerance")
-_INTS = ("seed", "resolution", "configurations")
+_INTS = ("seed", "resolution", "configurations", "dimension")
 RESULT_COLUMNS = ("nu_target", "nu_predicted", "nu_half", "t_half", "nu_fit", "nu_fit_stderr", "lag_time",
                   "profile_rms", "slip_top", "slip_bottom", "reynolds", "mach", "eq8_ratio", "n_particles",
                   "n_steps", "dt", "predicted_wall_time", "wall_time")
@@ -51,6 +51,7 @@ def names(framework: str) -> list[str]:
 
     fw = registry.get(framework)
     out = [k for k in fw.PARAMS if k != "seed"] + list(_GEOMETRY) + ["resolution"] + list(_RUN)
+    out += [k for k in ("dimension",) if k in fw.OPTIONS and k in fw.sweep.units]   # the cell's, sph: 2 or 3
     out += [k for k, spec in fw.CELL_OPTIONS.items() if k in fw.sweep.units and spec.kind in (int, float)]
     if fw.sweep.target_route:
         out.append("viscosity")
