@@ -431,6 +431,11 @@ def test_a_reversed_wall_drags_the_fluid_the_other_way_and_each_half_period_is_a
     assert L["nu_fit_from_rest_start_ups"] == 1 and L["nu_fit_reversals_start_ups"] == 2
     assert L["nu_fit_from_rest"] > 0 and L["nu_fit_reversals"] > 0
     assert len(res.as_dict()["nu_replicas"]) == 3
+    # the reversals' error is their start-ups' own spread, fitted per half period; the base viscometer's
+    # per-replica fits of the same half periods are a second path to the same numbers
+    rev = res.as_dict()["nu_replicas"][1:]
+    # (here the spread, 5.5e-7 m^2/s, is above either fit's own error, so it is the stated error)
+    assert L["nu_fit_reversals_stderr"] == pytest.approx(np.std(rev, ddof=1) / np.sqrt(2), rel=1e-6)
     assert 0.0 <= L["interface_mixing_first"] <= 1.0 and 0.0 <= L["interface_mixing_last"] <= 1.0
 
 

@@ -357,7 +357,16 @@ class LayeredViscometer(Viscometer):
             except ParameterError as exc:
                 notes.append(f"start-up fit of the {key.replace('_', ' ')} half periods: {exc}")
                 continue
-            per = [v for k, v in zip((k for k, _ in segs), res.nu_replicas) if pick(k) and math.isfinite(v)]
+            # each start-up's own fit, from its own profiles (not paired with the base's per-replica list by order)
+            per = []
+            for fr in sel:
+                try:
+                    one = couette.fit_profiles(res.t[:n], res.y_star * st.gap, fr["u"][:n], st.gap, st.wall_speed,
+                                               lag=True, solution=st.solution).nu
+                except ParameterError:
+                    continue
+                if math.isfinite(one):
+                    per.append(one)
             err = float(np.std(per, ddof=1) / math.sqrt(len(per))) if len(per) > 1 else float("nan")
             # the start-ups' spread when there are several (the honest error), never below the fit's own
             out[f"nu_fit_{key}"] = f.nu
