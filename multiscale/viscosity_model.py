@@ -72,12 +72,17 @@ def exponents(model: Mapping) -> dict:
     return {k: float(e.get(k, 1.0)) for k in MODEL_KEYS}
 
 
+def _local_coords(loc: Mapping, q1: float, c0: float, spacing: float, gap: float | None) -> tuple[float, float]:
+    """(x, z) = (ln c0/c_ref, ln s/s_ref) of the local surface, s = q1 h/d."""
+    return (math.log(c0 / float(loc["c_ref"])),
+            math.log(q1 * spacing / float(gap or REFERENCE_GAP) / float(loc["s_ref"])))
+
+
 def _local_factor(model: Mapping, q1: float, c0: float, spacing: float, gap: float | None) -> float:
     """exp of the local surface (see the module docstring): nu / (q1 c0 h) of the ``local`` form."""
     loc = model["local"]
     g = [float(v) for v in loc["g"]]
-    x = math.log(c0 / float(loc["c_ref"]))
-    z = math.log(q1 * spacing / float(gap or REFERENCE_GAP) / float(loc["s_ref"]))
+    x, z = _local_coords(loc, q1, c0, spacing, gap)
     x = min(max(x, loc["x_range"][0]), loc["x_range"][1])   # held at the calibrated edge
     z = min(max(z, loc["z_range"][0]), loc["z_range"][1])
     return math.exp(g[0] + g[1] * x + g[2] * x * x + g[3] * z + g[4] * z * z)
@@ -106,8 +111,7 @@ def log_slopes(model: Mapping, q1: float, c0: float, spacing: float, gap: float 
         return {"q1": e["q1"], "c0": e["c0"]}
     loc = model["local"]
     g = [float(v) for v in loc["g"]]
-    x = math.log(c0 / float(loc["c_ref"]))
-    z = math.log(q1 * spacing / float(gap or REFERENCE_GAP) / float(loc["s_ref"]))
+    x, z = _local_coords(loc, q1, c0, spacing, gap)
     inside = (lambda v, r: r[0] <= v <= r[1])
     return {"q1": 1.0 + ((g[3] + 2 * g[4] * z) if inside(z, loc["z_range"]) else 0.0),
             "c0": 1.0 + ((g[1] + 2 * g[2] * x) if inside(x, loc["x_range"]) else 0.0)}

@@ -46,6 +46,13 @@ def test_local_fit_recovers_a_known_surface_and_inverts_it():
         nu = truth(q1, c0, h)
         assert vm.invert_q1(m, nu, c0, h) == pytest.approx(q1, rel=1e-9)
         assert vm.invert_c0(m, nu, q1, h) == pytest.approx(c0, rel=1e-9)
+    # the knobs' slopes (multiscale validate) are the surface's log-derivatives: against central differences
+    q1, c0, h, e = 8.0, 0.3, D / 16, 1e-6
+    sl = vm.log_slopes(m, q1, c0, h)
+    fd_q = (math.log(vm.predict(m, q1 * (1 + e), c0, h)) - math.log(vm.predict(m, q1 * (1 - e), c0, h))) / (2 * e)
+    fd_c = (math.log(vm.predict(m, q1, c0 * (1 + e), h)) - math.log(vm.predict(m, q1, c0 * (1 - e), h))) / (2 * e)
+    assert sl["q1"] == pytest.approx(fd_q, abs=1e-6) and sl["c0"] == pytest.approx(fd_c, abs=1e-6)
+    assert abs(sl["q1"] - 1) > 0.01                      # this surface is not linear in q1
     # only s = q1 h / d enters: twice the gap at twice the spacing is the same fluid state
     assert vm.predict(m, 10.0, 0.3, 2 * D / 16, gap=2 * D) == pytest.approx(2 * vm.predict(m, 10.0, 0.3, D / 16),
                                                                              rel=1e-12)
