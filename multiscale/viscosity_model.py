@@ -123,7 +123,8 @@ def _check_nu(nu: float) -> None:
 
 
 def _solve(f, guess: float) -> float:
-    """Root of the increasing function *f* of ln(x) near *guess* (the local form; a bracket grown by 2x)."""
+    """Root of the increasing function *f* of ln(x) near *guess* (the local form; the bracket grows by a factor
+    2 each side until it holds the root)."""
     from scipy.optimize import brentq
 
     lo, hi = math.log(guess) - 0.7, math.log(guess) + 0.7
@@ -286,7 +287,8 @@ def fit(rows: Sequence[Mapping], *, estimator: str = "nu_fit", dimension: int = 
             **({"local": local} if local is not None else {}),
         },
         "choice_rule": (f"power law only if an exponent is > {_DEMAND_SIGMA:g} stderr and > {_DEMAND_ABS:g} "
-                        f"from 1 and the linear RMS residual exceeds {_DEMAND_RMS:.0%}"),
+                        f"from 1 and the linear RMS residual exceeds {_DEMAND_RMS:.0%}; the local surface only "
+                        "when forced"),
         "points": pts,
         "dimension": dimension,
     }
