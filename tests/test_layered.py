@@ -413,6 +413,23 @@ def test_two_smoke_replicas_are_averaged_and_counted(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_the_verdict_is_the_scenes_against_its_si_target(tmp_path):
+    """The verdict compares the whole profile's nu (m^2/s) with the two-layer target in m^2/s.  It was judged
+    against the DPD layer's own target in reduced units (0.508 rc^2/tau for water), so every layered run read
+    "fail (the target is outside 2 sigma of the measurement)", the 16-replica same-fluid reference run too
+    (nu_fit 1.048 +- 0.117 x target).  Smoke cell (+52 % here): with a 90 % band it passes, inside 2 sigma
+    it carries no parenthesis; against the reduced target it would have read -100 % and failed."""
+    lo, up = _layers()
+    v = LayeredViscometer(lo, up, preset="smoke", room_probe=False, workdir=tmp_path / "w")
+    v.accept = 0.9
+    res = v.run(plot=False)
+    assert res.nu_target == pytest.approx(8.93e-7, rel=1e-3)          # water, m^2/s
+    err, u = res.error, res.extra["nu_uncertainty"] / res.nu
+    assert abs(err) < 0.9 and res.extra["verdict"].startswith("pass"), (err, res.extra["verdict"])
+    assert ("outside 2 sigma" in res.extra["verdict"]) == (abs(err) > 2 * u)
+
+
+@pytest.mark.slow
 def test_a_reversed_wall_drags_the_fluid_the_other_way_and_each_half_period_is_a_start_up(tmp_path):
     """Smoke cell, three half periods in LAMMPS: the fluid pulls the moving wall back in each of them (the force
     on it changes sign with the wall), the estimators see three start-ups, and the lower layer's mixing is read

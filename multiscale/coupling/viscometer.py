@@ -607,4 +607,8 @@ class LayeredViscometer(Viscometer):
                            "upper": f"{self.upper.framework}:{self.upper.fluid.name if self.upper.fluid else 'custom'}",
                            "nu_fit_meaning": "lower-layer viscosity with both layers' times scaled by one factor "
                                              "(one fluid: the viscosity of the whole profile)"}
-        return LayeredResult(**fields, layered=out, two_layer=model)
+        result = LayeredResult(**fields, layered=out, two_layer=model)
+        # the base judged against the lower layer's own target, which a DPD layer states in reduced units; the
+        # verdict is the scene's, against the SI target of the exact two-layer solution
+        self._judge(result)
+        return result
