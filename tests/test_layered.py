@@ -597,6 +597,11 @@ def test_steady_wall_stress_balances_on_both_walls(tmp_path):
     assert L["wall_stress_ratio"] == pytest.approx(L["wall_stress"] / L["wall_stress_exact"], rel=1e-12)
     for k in ("lower", "upper"):
         assert L[f"eta_{k}_ratio"] > 0 and L[f"eta_{k}_ratio_stderr"] > 0
+    # the stress route is nu_fit's steady counterpart, and the uncertainty counts the two routes' difference
+    assert res.extra["nu_stress"] == pytest.approx(res.nu_target * L["wall_stress_ratio"], rel=1e-12)
+    parts = res.extra["nu_uncertainty_parts"]
+    assert parts["estimator (fit vs stress route)"] == pytest.approx(
+        0.5 * abs(res.nu_fit - res.extra["nu_stress"]) / res.nu_fit, rel=1e-9)
 
 
 ACCEPTANCE = "issue 13 acceptance; measured shortfall in docs/coupling.md"

@@ -607,6 +607,14 @@ class LayeredViscometer(Viscometer):
                            "upper": f"{self.upper.framework}:{self.upper.fluid.name if self.upper.fluid else 'custom'}",
                            "nu_fit_meaning": "lower-layer viscosity with both layers' times scaled by one factor "
                                              "(one fluid: the viscosity of the whole profile)"}
+        if math.isfinite(out.get("wall_stress_ratio", math.nan)):
+            # the steady route to the same one factor: both layers' viscosities scaled by f scale the exact
+            # two-layer stress by f, so nu1 x (stress / exact) is nu_fit's steady counterpart; the judge then
+            # counts half their difference as the estimator part of the uncertainty
+            fields["extra"].update(nu_stress=model.nu1 * out["wall_stress_ratio"],
+                                   nu_stress_stderr=model.nu1 * out["wall_stress_ratio_stderr"],
+                                   stress_route="steady wall stress over the exact two-layer stress, x the lower "
+                                                "layer's target")
         result = LayeredResult(**fields, layered=out, two_layer=model)
         # the base judged against the lower layer's own target, which a DPD layer states in reduced units; the
         # verdict is the scene's, against the SI target of the exact two-layer solution
