@@ -346,14 +346,17 @@ class LayeredViscometer(Viscometer):
         from multiscale import couette
 
         st = self.setup
+
+        def fit(u):
+            return couette.fit_profiles(res.t[:n], res.y_star * st.gap, u, st.gap, st.wall_speed, lag=True,
+                                        solution=st.solution)
+
         for key, pick in (("from_rest", lambda k: k == 0), ("reversals", lambda k: k > 0)):
             sel = [fr for k, fr in segs if pick(k)]
             if not sel:
                 continue
-            u = np.mean([fr["u"][:n] for fr in sel], axis=0)
             try:
-                f = couette.fit_profiles(res.t[:n], res.y_star * st.gap, u, st.gap, st.wall_speed, lag=True,
-                                         solution=st.solution)
+                f = fit(np.mean([fr["u"][:n] for fr in sel], axis=0))
             except ParameterError as exc:
                 notes.append(f"start-up fit of the {key.replace('_', ' ')} half periods: {exc}")
                 continue
@@ -361,8 +364,7 @@ class LayeredViscometer(Viscometer):
             per = []
             for fr in sel:
                 try:
-                    one = couette.fit_profiles(res.t[:n], res.y_star * st.gap, fr["u"][:n], st.gap, st.wall_speed,
-                                               lag=True, solution=st.solution).nu
+                    one = fit(fr["u"][:n]).nu
                 except ParameterError:
                     continue
                 if math.isfinite(one):
