@@ -302,6 +302,9 @@ def test_packing_is_bulk_particles_per_bin_over_the_lattice():
     (["--lower", "dpd:water", "--upper", "sph:water", "--precompression", "0.1"], "--precompression"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--reversal"], "--reversal is an option"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--reversals", "0"], "--reversals"),
+    # --accept is the layered cell's too (its verdict is against the scene's SI target), within (0, 1]
+    (["--lower", "dpd:water", "--upper", "sph:water", "--accept", "-0.1"], "--accept"),
+    (["--lower", "dpd:water", "--upper", "sph:water", "--accept", "1.5"], "accept"),
 ])
 def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     rc = main(["viscometer", "layered", *argv, "--out", str(tmp_path / "out"), "--quiet"])
@@ -420,8 +423,7 @@ def test_the_verdict_is_the_scenes_against_its_si_target(tmp_path):
     (nu_fit 1.048 +- 0.117 x target).  Smoke cell (+52 % here): with a 90 % band it passes, inside 2 sigma
     it carries no parenthesis; against the reduced target it would have read -100 % and failed."""
     lo, up = _layers()
-    v = LayeredViscometer(lo, up, preset="smoke", room_probe=False, workdir=tmp_path / "w")
-    v.accept = 0.9
+    v = LayeredViscometer(lo, up, preset="smoke", room_probe=False, workdir=tmp_path / "w", accept=0.9)
     res = v.run(plot=False)
     assert res.nu_target == pytest.approx(8.93e-7, rel=1e-3)          # water, m^2/s
     err, u = res.error, res.extra["nu_uncertainty"] / res.nu

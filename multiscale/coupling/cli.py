@@ -65,7 +65,7 @@ def parse_layer(text: str | None, flag: str):
 
 
 #: viscometer flags a layered cell sets itself (its preset and regions): refused, not dropped
-_CELL_SET = (("--gap", "gap"), ("--wall-speed", "wall_speed"), ("--accept", "accept"), ("--tolerance", "tolerance"))
+_CELL_SET = (("--gap", "gap"), ("--wall-speed", "wall_speed"), ("--tolerance", "tolerance"))
 #: single-framework cell options the layered cell reads too
 _SHARED = ("reversals",)
 
@@ -114,7 +114,7 @@ def run_layered(args) -> int:
     visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset,
                              seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
                              replicas=getattr(args, "replicas", None), reversals=getattr(args, "reversals", None),
-                             progress=not args.json and not args.quiet)
+                             accept=getattr(args, "accept", None), progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck
 
     if export_deck(visc, args):

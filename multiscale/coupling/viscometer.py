@@ -170,6 +170,9 @@ class LayeredViscometer(Viscometer):
         suggested_room`), unless that option is set; default the preset's ``room_probe`` (on in ``reference``).
         The depletion zones depend on the neighbour under shear (docs/coupling.md, sixth pass), so the room is
         measured, not predicted.
+    accept : float
+        Relative error of ``nu_fit`` against the scene's SI target (the exact two-layer solution's lower-layer
+        viscosity) accepted as a pass (default 0.05), as for :class:`~multiscale.viscometer.Viscometer`.
     seed, np, duration, dt, max_wall_time, workdir, progress, frames
         As for :class:`~multiscale.viscometer.Viscometer`; ``duration`` is in steady times of the exact solution.
     """
@@ -178,8 +181,10 @@ class LayeredViscometer(Viscometer):
                  seed: int = 1, np: int = 1, duration: float | None = None, dt: float | None = None,
                  max_wall_time: float | None = None, workdir=None, progress: bool = False, coupling: dict | None = None,
                  region_options: dict | None = None, frames: int | None = None, replicas: int | None = None,
-                 room_probe: bool | None = None, reversals: int | None = None):
+                 room_probe: bool | None = None, reversals: int | None = None, accept: float = ACCEPT):
         from multiscale.coupling.layered import preset as layered_preset
+        from multiscale.frameworks.base import convert
+        from multiscale.viscometer.runner import _COMMON
 
         for name, enc in (("lower", lower), ("upper", upper)):
             if not isinstance(enc, EncodedFluid):
@@ -192,7 +197,7 @@ class LayeredViscometer(Viscometer):
                 raise ParameterError(f"{key} must be a positive finite number, got {value!r}")
         self.encoded, self.lower, self.upper = lower, lower, upper   # the protocol reads .encoded (the lower layer)
         self.framework = _Scene()
-        self.accept = ACCEPT
+        self.accept = float(convert("accept", _COMMON["accept"], ACCEPT if accept is None else accept))
         self.np = int(np)
         self.adaptive = False          # the interface estimators need the steady part: run the planned stage
         self.progress = progress
