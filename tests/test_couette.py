@@ -93,13 +93,13 @@ def test_velocity_range_of_brief_to_1e10():
 def test_both_series_agree_in_their_overlap():
     tt, yy = np.meshgrid(np.logspace(np.log10(0.003), 0.0, 40), np.linspace(0, 1, 41))
     tt, yy = tt.ravel(), yy.ravel()
-    img = c._velocity_images(tt, yy)
-    fou = c._velocity_fourier(tt, yy)
+    img = c.solution._velocity_images(tt, yy)
+    fou = c.solution._velocity_fourier(tt, yy)
     assert np.max(np.abs(img - fou)) < 1e-13
     # the public function is continuous across the switch
     eps = 1e-12
-    lo = c.velocity(c._T_SWITCH - eps, yy[:41])
-    hi = c.velocity(c._T_SWITCH, yy[:41])
+    lo = c.velocity(c.solution._T_SWITCH - eps, yy[:41])
+    hi = c.velocity(c.solution._T_SWITCH, yy[:41])
     assert np.max(np.abs(lo - hi)) < 1e-11
 
 
@@ -205,7 +205,7 @@ def test_lees_edwards_half_time_constant():
     fo = brentq(lambda s: ref_lees_edwards(s, 0.75)[0] - 0.125, 1e-3, 1.0,
                 xtol=1e-16, rtol=8.9e-16)
     assert abs(fo - c.FO_HALF_LEES_EDWARDS) < 1e-12
-    assert abs(c._half_time_constant_cached(c.velocity_lees_edwards, 0.75) - fo) < 1e-12
+    assert abs(c.solution._half_time_constant_cached(c.velocity_lees_edwards, 0.75) - fo) < 1e-12
     assert c.half_time_constant(c.velocity_lees_edwards) == c.FO_HALF_LEES_EDWARDS
 
 
