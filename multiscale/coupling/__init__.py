@@ -3,7 +3,9 @@
 * :mod:`multiscale.coupling.region` -- what a framework supplies for one region (``framework.region``);
 * :mod:`multiscale.coupling.layered` -- the layered Couette cell (two regions, one SI scene);
 * :mod:`multiscale.coupling.estimate` -- interface velocity, slopes, slip, temperatures, heat flow;
-* :mod:`multiscale.coupling.viscometer` -- :class:`LayeredViscometer`, the protocol and result.
+* :mod:`multiscale.coupling.viscometer` -- :class:`LayeredViscometer`, the protocol;
+* :mod:`multiscale.coupling.result` -- :class:`LayeredResult` (JSON, HDF5, plot);
+* :mod:`multiscale.coupling.readers` -- the layered deck's ``fix ave/time`` files.
 """
 
 __all__ = ["LayeredViscometer", "LayeredResult"]

@@ -19,14 +19,15 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from multiscale.coupling.estimate import (interface_fit, interface_mixing_profile, layer_temperature, packing,
                                          transient_rms, wall_stress)
+from multiscale.coupling.readers import read_vector, read_windows, replica_mean
 from multiscale.coupling.region import suggested_room
+from multiscale.coupling.result import LAYERED_KEYS, LayeredResult
 from multiscale.encoded import EncodedFluid
 from multiscale.errors import InstabilityError, ParameterError
 from multiscale.frameworks.dpd_theory import KB
@@ -35,9 +36,6 @@ from multiscale.two_layer import TwoLayerCouette
 from multiscale.viscometer import ACCEPT, Viscometer, ViscometerResult
 
 __all__ = ["LayeredViscometer", "LayeredResult", "LAYERED_KEYS"]
-
-LAYERED_KEYS = ("interface_velocity", "interface_velocity_exact", "slope_ratio", "slope_ratio_exact",
-                "interface_slip", "temperature_lower", "temperature_upper", "heat_flow")
 
 
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
@@ -62,79 +60,6 @@ class _Scene:
     @staticmethod
     def systematic_uncertainty(enc, setup):
         return {}
-
-
-@dataclass
-class LayeredResult(ViscometerResult):
-    """A :class:`ViscometerResult` with the layered cell's estimates (``layered``) and exact solution."""
-
-    layered: dict = field(default_factory=dict)
-    two_layer: object = None
-
-    def as_dict(self) -> dict:
-        d = super().as_dict()
-        d.update({k: self.layered.get(k) for k in LAYERED_KEYS})
-        d["layered"] = {k: v for k, v in self.layered.items() if k not in LAYERED_KEYS and not isinstance(v, np.ndarray)}
-        return d
-
-    def save(self, path):
-        from multiscale.results import provenance, save_h5
-
-        y = self.gap * (1.0 - self.y_star)
-        exact = (np.array([self.two_layer.velocity(t, y) for t in self.t]) / self.wall_speed if len(self.t)
-                 else np.zeros((0, len(y))))
-        data = {
-            "result": {k: v for k, v in self.as_dict().items() if k not in ("params", "fluid")},
-            "params": {k: dict(v) for k, v in self.params.items()},
-            "fluid": {k: dict(v or {}) for k, v in (self.fluid or {}).items()},
-            "profiles": {"t": self.t, "y": y, "y_star": self.y_star, "u_star": self.u_star, "density": self.density,
-                         "u_star_exact_two_layer": exact},
-            "layered": {k: v for k, v in self.layered.items() if isinstance(v, np.ndarray)},
-            "exact": self.two_layer.metadata(),
-            "plan": self.plan,
-            "deck": {"text": self.deck},
-        }
-        return save_h5(path, data, provenance=provenance(seeds=self.extra.get("seeds"), framework="layered",
-                                                        wall_time=self.wall_time, deck=self.deck))
-
-    def plot(self, ax=None, path=None):
-        """Both layers' profiles over the exact two-layer curves (interface marked); temperatures; u(t) at the interface."""
-        from multiscale.coupling.plot import layered_figure
-
-        axes = layered_figure(self, ax=ax)
-        if path is not None:
-            axes[0].figure.savefig(path, dpi=120, bbox_inches="tight")
-        return axes
-
-
-def _read_windows(path: Path) -> np.ndarray:
-    """``fix ave/time`` scalar output: rows of (step, values...)."""
-    if not path.exists():
-        return np.zeros((0, 1))
-    return np.loadtxt(path, comments="#", ndmin=2)
-
-
-def _replica_mean(blocks: list[np.ndarray], skip: int, n: int) -> np.ndarray:
-    """Mean profile over replicas of ``fix ave/time`` vector blocks, each without its first 1/*skip* windows."""
-    prof = [b[len(b) // skip:].mean(axis=0)[:n] for b in blocks if len(b)]
-    return np.mean(prof, axis=0) if prof else np.full(n, np.nan)
-
-
-def _read_vector(path: Path) -> np.ndarray:
-    """``fix ave/time ... mode vector`` output: (windows, rows) of the first value column."""
-    if not path.exists():
-        return np.zeros((0, 0))
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-    out, i = [], 0
-    while i < len(lines):
-        head = lines[i].split()
-        n = int(head[1])
-        block = lines[i + 1:i + 1 + n]
-        if len(block) < n:
-            break
-        out.append([float(b.split()[1]) for b in block])
-        i += 1 + n
-    return np.array(out)
 
 
 class LayeredViscometer(Viscometer):
@@ -316,7 +241,7 @@ class LayeredViscometer(Viscometer):
 
     def _wall_forces(self, rundir: Path) -> list[np.ndarray]:
         """(step since the half period's start, F_bottom, F_top) of each half period, sign-corrected."""
-        f = _read_windows(rundir / "wall_force.dat")
+        f = read_windows(rundir / "wall_force.dat")
         if f.ndim != 2 or f.shape[1] < 3:
             return [f]
         segments = self.setup.segments or [(0, 1.0)]
@@ -566,8 +491,8 @@ class LayeredViscometer(Viscometer):
             y_bins = np.arange(info["rows"]) * h   # chunk k is row k (bins in y order, unsorted)
             far = np.abs(y_bins - yi) > 3.0 * rc
             lower_rows = np.arange(info["rows"]) < J
-            prof_rest = _replica_mean([_read_vector(r / "temperature_rest.dat") for r in rundirs], 2, info["rows"]) / T_ref
-            prof_shear = _replica_mean([_read_vector(r / "temperature_shear.dat") for r in rundirs], 10, info["rows"]) / T_ref
+            prof_rest = replica_mean([read_vector(r / "temperature_rest.dat") for r in rundirs], 2, info["rows"]) / T_ref
+            prof_shear = replica_mean([read_vector(r / "temperature_shear.dat") for r in rundirs], 10, info["rows"]) / T_ref
             out["temperature_profile_rest"] = np.asarray(prof_rest[:info["rows"]], float)
             out["temperature_profile_shear"] = np.asarray(prof_shear[:info["rows"]], float)
             out["temperature_y"] = y_bins
@@ -584,8 +509,8 @@ class LayeredViscometer(Viscometer):
                                                                            mask & ~far)[0]
             out["temperature_reference_K"] = T_ref
             out["temperature_far_from_interface_rc"] = 3.0
-            heat_rest = [_read_windows(r / "heat_rest.dat") for r in rundirs]
-            heat_shear = [_read_windows(r / "heat_shear.dat") for r in rundirs]
+            heat_rest = [read_windows(r / "heat_rest.dat") for r in rundirs]
+            heat_shear = [read_windows(r / "heat_shear.dat") for r in rundirs]
             q = np.concatenate([hr[len(hr) // 2:, 3] for hr in heat_rest if hr.shape[1] >= 4 and len(hr)] or [[]])
             if len(q):
                 out["heat_flow"] = float(np.mean(q))
