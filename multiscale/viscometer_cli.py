@@ -200,6 +200,18 @@ def _refuse_couette_options(args, fw) -> None:
                          "replicas and has no such option (see 'multiscale greenkubo --help')")
 
 
+#: the wall-time budget (s) of a plan whose deck is only written here: larger than any deck's prediction
+EXPORT_ONLY_BUDGET = 1e30
+
+
+def export_budget(args) -> float | None:
+    """The wall-time budget of the plan: an export that runs nothing here (``--export`` without ``--out``) is not
+    refused for the time its deck would take (the plan it prints still predicts it); ``--max-wall-time`` holds."""
+    if args.max_wall_time is None and getattr(args, "export", None) and not getattr(args, "out", None):
+        return EXPORT_ONLY_BUDGET
+    return args.max_wall_time
+
+
 def _cmd_viscometer(args) -> int:
     from multiscale import registry
     from multiscale.cli import print_json
@@ -231,7 +243,7 @@ def _cmd_viscometer(args) -> int:
     enc = _encoded_from_args(args)
     visc = Viscometer(enc, gap=args.gap, wall_speed=args.wall_speed, preset=args.preset, seed=args.seed,
                       np=args.np, tolerance=args.tolerance, duration=args.duration, dt=args.dt,
-                      max_wall_time=args.max_wall_time, progress=not args.json and not args.quiet,
+                      max_wall_time=export_budget(args), progress=not args.json and not args.quiet,
                       **({"accept": args.accept} if args.accept is not None else {}), **cell)
     # --- outputs checked before anything runs or is written (multiscale.outputs; --force replaces)
     if args.out:
@@ -281,7 +293,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--max-wall-time", dest="max_wall_time", type=_positive("--max-wall-time"),
                    help="refuse runs predicted to take longer (s)")
     p.add_argument("--out", metavar="DIR", help="write viscometer.h5 and viscometer.png here")
-    p.add_argument("--export", metavar="DIR", help="write in.lammps (+ data) for plain lmp -in and stop")
+    p.add_argument("--export", metavar="DIR", help="write in.lammps (+ data) for plain lmp -in; with --out the run follows, without it nothing runs")
     p.add_argument("--force", action="store_true",
                    help="replace results (--out) or a deck (--export) already in the directory (default: keep them)")
     p.add_argument("--max-memory", dest="max_memory", type=_positive("--max-memory"), metavar="GB",

@@ -10,6 +10,7 @@ Slow: the acceptance runs of issue 13 against the exact two-layer solution.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -312,6 +313,18 @@ def test_cli_bad_input_exits_2(argv, words, capsys, tmp_path):
     assert rc == 2
     assert len(err.splitlines()) == 1 and words in err
     assert not (tmp_path / "out").exists()
+
+
+def test_cli_replicas_and_reversals_are_the_layered_cells_too(capsys, tmp_path):
+    """--replicas (documented for layered) was refused as a single-framework option; the plan counts it."""
+    one = main(["viscometer", "layered", "--lower", "dpd:water", "--upper", "sph:water", "--export", str(tmp_path / "a"),
+                "--json"])
+    a = json.loads(capsys.readouterr().out)
+    two = main(["viscometer", "layered", "--lower", "dpd:water", "--upper", "sph:water", "--replicas", "2",
+                "--reversals", "2", "--export", str(tmp_path / "b"), "--json"])
+    b = json.loads(capsys.readouterr().out)
+    assert one == two == 0
+    assert b["plan"]["steps"] > 2 * a["plan"]["steps"]     # two replicas, each of two half periods
 
 
 def test_layer_spec_inline_fluid():

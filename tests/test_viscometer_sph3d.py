@@ -99,13 +99,20 @@ def test_3d_quick_closed_loop_and_mpi():
 
 
 def test_cli_seed_table4_needs_no_fluid_and_exports_the_pseudo3d_deck(tmp_path):
+    # running it here is refused up front (~69 h predicted at the report's resolution), nothing written
     refused = subprocess.run([sys.executable, "-m", "multiscale", "viscometer", "sph", "--preset", "seed-table4",
-                              "--export", str(tmp_path / "deck")], capture_output=True, text=True, timeout=300)
-    assert refused.returncode == 2 and "--max-wall-time" in refused.stderr   # ~15 h at the report's resolution
+                              "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "--max-wall-time" in refused.stderr and not (tmp_path / "run").exists()
+    # writing its deck for a cluster costs nothing here: not refused for the time the deck would take, and the
+    # plan it prints still predicts it; an explicit --max-wall-time still holds
     proc = subprocess.run([sys.executable, "-m", "multiscale", "viscometer", "sph", "--preset", "seed-table4",
-                           "--max-wall-time", "1e6", "--export", str(tmp_path / "deck")],
-                          capture_output=True, text=True, timeout=300)
+                           "--export", str(tmp_path / "deck")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    assert float(proc.stdout.split("predicted ")[1].split(" s")[0]) > 7200, proc.stdout
+    held = subprocess.run([sys.executable, "-m", "multiscale", "viscometer", "sph", "--preset", "seed-table4",
+                           "--max-wall-time", "100", "--export", str(tmp_path / "d3")], capture_output=True, text=True,
+                          timeout=300)
+    assert held.returncode == 2 and "--max-wall-time 100" in held.stderr and not (tmp_path / "d3").exists()
     deck = (tmp_path / "deck" / "in.lammps").read_text()
     assert "dimension 3" in deck and "lattice sc 1e-05" in deck and "artificial_viscosity" in deck
     bad = subprocess.run([sys.executable, "-m", "multiscale", "viscometer", "sph", "--preset", "seed-table4",

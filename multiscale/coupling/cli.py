@@ -67,7 +67,7 @@ def parse_layer(text: str | None, flag: str):
 #: viscometer flags a layered cell sets itself (its preset and regions): refused, not dropped
 _CELL_SET = (("--gap", "gap"), ("--wall-speed", "wall_speed"), ("--tolerance", "tolerance"))
 #: single-framework cell options the layered cell reads too
-_SHARED = ("reversals",)
+_SHARED = ("reversals", "replicas")
 
 
 def refuse_single_cell_options(args) -> None:
@@ -102,6 +102,7 @@ def run_layered(args) -> int:
     """Handler of ``multiscale viscometer layered``."""
     from multiscale.cli import print_json
     from multiscale.coupling.viscometer import LayeredViscometer
+    from multiscale.viscometer_cli import export_budget
 
     for flag, target in (("--out", args.out), ("--export", args.export)):
         if target and Path(target).exists() and not Path(target).is_dir():
@@ -112,7 +113,7 @@ def run_layered(args) -> int:
     lower, upper = parse_layer(args.lower, "--lower"), parse_layer(args.upper, "--upper")
     region_options = region_options_from(args)
     visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset,
-                             seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=args.max_wall_time,
+                             seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=export_budget(args),
                              replicas=getattr(args, "replicas", None), reversals=getattr(args, "reversals", None),
                              accept=getattr(args, "accept", None), progress=not args.json and not args.quiet)
     from multiscale.viscometer.summary import export_deck
