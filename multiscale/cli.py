@@ -47,6 +47,10 @@ def _fluid_from_args(args):
     from multiscale.fluid import Fluid, load_fluid
 
     if getattr(args, "fluid", None):
+        given = [f for f, k in (("--density", "density"), ("--viscosity", "viscosity")) if getattr(args, k, None) is not None]
+        if given:   # two definitions of the fluid: neither is silently dropped
+            raise InputError(f"--fluid {shorten(str(args.fluid), 40)} and {' '.join(given)} both define the fluid; "
+                             "give --fluid NAME or --density RHO --viscosity NU")
         return load_fluid(args.fluid)
     if getattr(args, "density", None) is not None or getattr(args, "viscosity", None) is not None:
         if args.density is None or args.viscosity is None:

@@ -84,6 +84,8 @@ def _check(rc, err, out_dir, code=2):
 # (id, argv with {OUT} and {f:key} placeholders, words the message must contain)
 VISCOMETER_CASES = [
     ("negative_gap", ["--fluid", "oil", "--gap", "-1"], ["--gap", "positive"]),
+    # two definitions of the fluid: the second was silently dropped (the run was oil's)
+    ("fluid_and_density", ["--fluid", "oil", "--density", "1000", "--viscosity", "1e-5"], ["--fluid", "--density", "both"]),
     ("non_numeric_gap", ["--fluid", "oil", "--gap", "abc"], ["--gap", "number"]),
     ("zero_dt", ["--fluid", "oil", "--dt", "0"], ["--dt", "positive"]),
     ("nan_dt", ["--fluid", "oil", "--dt", "nan"], ["--dt", "finite"]),
@@ -147,6 +149,7 @@ OTHER_CLI_CASES = [
     ("unknown_framework", ["viscometer", "nosuch", "--fluid", "oil"], ["unknown framework", "multiscale frameworks"]),
     ("unknown_command", ["nosuchcommand"], ["invalid choice"]),
     ("encode_zero_gap", ["encode", "sph", "--fluid", "oil", "--gap", "0"], ["gap", "> 0"]),
+    ("encode_fluid_and_viscosity", ["encode", "sph", "--fluid", "oil", "--viscosity", "1e-5"], ["--viscosity", "both"]),
     ("encode_coarse", ["encode", "sph", "--fluid", "oil", "--resolution", "2"], ["resolution"]),
     ("encode_unknown_framework", ["encode", "nosuch", "--fluid", "oil"], ["unknown framework"]),
 ]
