@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 
 from multiscale.errors import FileFormatError, InputError, MissingFileError, shorten
+from multiscale.progress import show_progress
 from multiscale.viscometer.summary import export_deck, print_notes_and_outputs
 
 __all__ = ["add_subcommands", "read_params_file", "RUN_TABLE"]
@@ -130,7 +131,7 @@ def _cmd_greenkubo(args) -> int:
     enc = _encoded_from_args(args)
     run = EquilibriumRun(enc, duration=getattr(args, "duration_time", None), replicas=args.replicas, seed=args.seed,
                          np=args.np, box=getattr(args, "box", None), dt=args.dt, max_wall_time=args.max_wall_time,
-                         progress=not args.json and not args.quiet)
+                         progress=show_progress(args))
     res = run.run(out=args.out or None)
     if args.json:
         print_json(res.as_dict())
@@ -243,7 +244,7 @@ def _cmd_viscometer(args) -> int:
     enc = _encoded_from_args(args)
     visc = Viscometer(enc, gap=args.gap, wall_speed=args.wall_speed, preset=args.preset, seed=args.seed,
                       np=args.np, tolerance=args.tolerance, duration=args.duration, dt=args.dt,
-                      max_wall_time=export_budget(args), progress=not args.json and not args.quiet,
+                      max_wall_time=export_budget(args), progress=show_progress(args),
                       **({"accept": args.accept} if args.accept is not None else {}), **cell)
     # --- outputs checked before anything runs or is written (multiscale.outputs; --force replaces)
     if args.out:

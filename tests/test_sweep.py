@@ -193,15 +193,35 @@ def test_unstable_point_is_recorded_and_the_sweep_goes_on(tmp_path):
 
 
 def test_cli_sweep_prints_summary_and_exits_0_with_failed_points(tmp_path):
-    proc = _cli("sweep", "sph", "--vary", "resolution=4,8", "--duration", "0.3", "--workers", "1",
-                "--out", str(tmp_path), "--no-plot")
+    # U0 = 1 m/s is Mach 5 in the oil encoding: a point only its own cell can refuse (recorded, the sweep goes on)
+    args = ["sweep", "sph", "--vary", "U0=1e-3,1", "--set", "resolution=8", "--duration", "0.3", "--workers", "1",
+            "--out", str(tmp_path), "--no-plot"]
+    proc = _cli(*args)
     assert proc.returncode == 0, proc.stderr
     assert "1 done, 0 skipped by resume, 1 failed or refused" in proc.stdout
-    assert "refused" in proc.stdout and "particles across the gap" in proc.stdout
-    proc = _cli("sweep", "sph", "--vary", "resolution=4,8", "--duration", "0.3", "--workers", "1",
-                "--out", str(tmp_path), "--no-plot", "--resume", "--json")
+    assert "refused" in proc.stdout and "Mach number" in proc.stdout
+    proc = _cli(*args, "--resume", "--json")
     s = json.loads(proc.stdout)
     assert s["skipped_resume"] == 2 and s["done"] == 0 and s["ran"] == []
+    # the same sweep again without --resume: the earlier one is kept (exit 2, one line), --force replaces it
+    again = _cli(*args)
+    assert again.returncode == 2 and "--resume continues it" in again.stderr and len(again.stderr.splitlines()) == 1
+    forced = _cli(*args, "--force", "--json")
+    assert forced.returncode == 0 and json.loads(forced.stdout)["done"] == 1
+
+
+def test_cli_a_value_the_schema_refuses_is_bad_input_before_any_point_runs(tmp_path):
+    """resolution = 4 or dimension = 4 is refused by the framework's option schema for every point: exit 2 before
+    the run (they were each point's 'refused' row, the sweep exiting 0); an --out that is a file is exit 2 too."""
+    for bad, words in ((["--vary", "resolution=4,8"], "resolution must be"),
+                       (["--vary", "q1=5,10", "--set", "dimension=4"], "dimension must be 2 or 3")):
+        proc = _cli("sweep", "sph", *bad, "--out", str(tmp_path / "o"), "--workers", "0")
+        assert proc.returncode == 2 and words in proc.stderr and len(proc.stderr.splitlines()) == 1, proc.stderr
+        assert not (tmp_path / "o").exists()
+    (tmp_path / "f").write_text("a user's file")
+    proc = _cli("sweep", "sph", "--vary", "q1=5,10", "--out", str(tmp_path / "f"), "--workers", "0")
+    assert proc.returncode == 2 and "not a directory" in proc.stderr and "unexpected" not in proc.stderr
+    assert (tmp_path / "f").read_text() == "a user's file"
 
 
 def test_sigkill_midway_then_resume(tmp_path):
@@ -247,17 +267,17 @@ def test_sweep_on_an_external_scheduler(tmp_path):
         s = sweep.execute(pts, tmp_path, scheduler=cluster.scheduler_address, log=None, plot=False)
         assert s.done == 1 and s.n_failed == 0
         # the cluster survives the sweep (it is not ours to close), and a second sweep reuses nothing by key
-        s2 = sweep.execute(pts, tmp_path, scheduler=cluster.scheduler_address, log=None, plot=False)
+        s2 = sweep.execute(pts, tmp_path, scheduler=cluster.scheduler_address, log=None, plot=False, force=True)
         assert s2.done == 1 and len(cluster.scheduler.workers) == 1
     with pytest.raises(Exception):
         sweep.execute(pts, tmp_path / "x", scheduler="tcp://127.0.0.1:9", log=None)
 
 
 def test_dry_run_lists_points_and_refusals_without_running(tmp_path):
-    proc = _cli("sweep", "sph", "--vary", "resolution=4,20", "--out", str(tmp_path / "d"), "--dry-run", "--json")
+    proc = _cli("sweep", "sph", "--vary", "U0=1,1e-3", "--out", str(tmp_path / "d"), "--dry-run", "--json")
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout)
-    assert [r["hash"] for r in rows] == [p.key for p in sweep.grid("sph", [("resolution", [4, 20])])]
-    assert rows[0]["plan"] == "refused" and "particles across the gap" in rows[0]["reason"]
+    assert [r["hash"] for r in rows] == [p.key for p in sweep.grid("sph", [("wall_speed", [1.0, 1e-3])])]
+    assert rows[0]["plan"] == "refused" and "Mach number" in rows[0]["reason"]
     assert rows[1]["plan"].endswith(")") and rows[1]["on_disk"] is None
     assert not (tmp_path / "d").exists()

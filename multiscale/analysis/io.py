@@ -29,6 +29,7 @@ from pathlib import Path
 
 from ..errors import FileFormatError, InputError, MissingFileError, ParameterError, SelectionError
 from ..jsonio import dumps
+from ..progress import show_progress
 
 __all__ = ["load_universe", "select", "positive_int", "nonneg_int", "finite_float",
            "positive_float", "parse_pair", "parse_floats",
@@ -262,9 +263,6 @@ def emit(args, summary, table_lines):
 
 
 # --------------------------------------------------------------------- running
-def show_progress(args) -> bool:
-    """Progress bars: on by default, off with ``--quiet`` or when stderr is not a terminal."""
-    return not getattr(args, "quiet", False) and sys.stderr.isatty()
 
 
 def run_analysis(analysis, args, what):

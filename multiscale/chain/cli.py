@@ -51,6 +51,7 @@ def _cmd_chain(args) -> int:
     from multiscale.chain.files import public
     from multiscale.chain.pipeline import ChainOptions, run_chain
     from multiscale.errors import ParameterError
+    from multiscale.progress import show_progress
 
     if len(args.select) > 2:
         raise ParameterError(f"give one or two --select, not {len(args.select)}")
@@ -66,7 +67,7 @@ def _cmd_chain(args) -> int:
                      max_segments=args.max_segments, confidence=args.confidence)
     log = (lambda s: print(s, file=sys.stderr)) if args.json else print
     res = run_chain(args.topology, args.trajectory, args.select, names=names, options=o, out=args.out,
-                    progress=sys.stderr.isatty(), log=log, force=args.force)
+                    progress=show_progress(args), log=log, force=args.force)
     pub = public(res)
     if args.json:
         print(json.dumps(pub, indent=1))

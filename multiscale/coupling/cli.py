@@ -102,6 +102,7 @@ def run_layered(args) -> int:
     """Handler of ``multiscale viscometer layered``."""
     from multiscale.cli import print_json
     from multiscale.coupling.viscometer import LayeredViscometer
+    from multiscale.progress import show_progress
     from multiscale.viscometer_cli import export_budget
 
     for flag, target in (("--out", args.out), ("--export", args.export)):
@@ -115,7 +116,7 @@ def run_layered(args) -> int:
     visc = LayeredViscometer(lower, upper, split=args.split, region_options=region_options, preset=args.preset,
                              seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=export_budget(args),
                              replicas=getattr(args, "replicas", None), reversals=getattr(args, "reversals", None),
-                             accept=getattr(args, "accept", None), progress=not args.json and not args.quiet)
+                             accept=getattr(args, "accept", None), progress=show_progress(args))
     from multiscale.viscometer.summary import export_deck
 
     if export_deck(visc, args):

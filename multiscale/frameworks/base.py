@@ -86,6 +86,11 @@ class Spec:
     low_inclusive: bool = False
 
     def describe_range(self) -> str:
+        if self.kind is int and self.low is not None and self.high is not None:   # a few integers: name them
+            first = math.floor(self.low) + 1 if not self.low_inclusive or self.low != math.floor(self.low) else int(self.low)
+            if 0 <= self.high - first <= 2:
+                values = [str(v) for v in range(first, math.floor(self.high) + 1)]
+                return " or ".join(values) if len(values) <= 2 else f"{', '.join(values[:-1])} or {values[-1]}"
         lo = "" if self.low is None else (f">= {self.low:g}" if self.low_inclusive else f"> {self.low:g}")
         hi = "" if self.high is None else f"<= {self.high:g}"
         return " and ".join(x for x in (lo, hi) if x) or "any value"

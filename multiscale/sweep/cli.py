@@ -48,7 +48,10 @@ def points_from_args(args) -> tuple[list[Point], dict]:
 
 def _cmd_sweep(args) -> int:
     from multiscale.cli import print_json
+    from multiscale.progress import show_progress
 
+    if args.resume and args.force:
+        raise ParameterError("--resume continues the sweep in --out, --force replaces it: give one of them")
     if args.workers is not None and args.workers < 0:
         raise ParameterError(f"--workers must be >= 0 (0 runs in this process), got {args.workers}")
     points, meta = points_from_args(args)
@@ -58,7 +61,7 @@ def _cmd_sweep(args) -> int:
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if not quiet else None
     summary = execute(points, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                       retry_failed=args.retry_failed, max_wall_time=args.max_wall_time, plot=not args.no_plot,
-                      meta=meta, log=log)
+                      meta=meta, log=log, force=args.force, progress=show_progress(args))
     if args.json:
         print_json(summary.as_dict())
         return 0
@@ -116,6 +119,8 @@ def add_subcommands(sub) -> None:
     g.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler")
     p.add_argument("--out", default="sweep", metavar="DIR", help="output directory (default ./sweep)")
     p.add_argument("--resume", action="store_true", help="skip points whose file exists and is complete")
+    p.add_argument("--force", action="store_true",
+                   help="run every point again into an --out that holds an earlier sweep, replacing it")
     p.add_argument("--retry-failed", dest="retry_failed", action="store_true",
                    help="with --resume, rerun the failed and refused points")
     p.add_argument("--max-wall-time", dest="max_wall_time", type=float, default=600.0,

@@ -52,7 +52,8 @@ def _predicted(point: Point, max_wall_time) -> float:
 def execute(points: Sequence[Point], out: str | os.PathLike, *, workers: int | None = None,
             scheduler: str | None = None, resume: bool = False, retry_failed: bool = False,
             max_wall_time: float | None = 600.0, plot: bool = True, meta: dict | None = None,
-            log: Callable[[str], None] | None = print) -> SweepSummary:
+            log: Callable[[str], None] | None = print, force: bool = False,
+            progress: bool | None = None) -> SweepSummary:
     """Run *points* (skipping finished ones with *resume*), then rebuild the table and the plot.
 
     Parameters
@@ -72,9 +73,17 @@ def execute(points: Sequence[Point], out: str | os.PathLike, *, workers: int | N
         With *resume*, run failed points again.
     max_wall_time : float or None
         Refuse points predicted to take longer (s).
+    force : bool
+        Run every point again into an *out* that holds an earlier sweep, replacing its point files and table
+        (default: refuse, :class:`~multiscale.errors.OutputError`, exit 2; *resume* continues it instead).
+    progress : bool, optional
+        Draw a progress bar on stderr (default: when *log* is given and stderr is a terminal).
     """
+    if progress is None:
+        progress = log is not None and __import__("sys").stderr.isatty()
     log = log or (lambda s: None)
     out = Path(out).resolve()   # workers and in-process runs change directory: no relative path past here
+    _check_out(out, resume=resume, force=force)
     t0 = time.perf_counter()
     if points:
         tags = points[0].tags
@@ -117,7 +126,8 @@ def execute(points: Sequence[Point], out: str | os.PathLike, *, workers: int | N
                 f"on {n_workers} worker(s)")
         runner = _run_serial if (workers == 0 and not scheduler) else _run_dask
         try:
-            ran = runner(order, out, workers=workers, scheduler=scheduler, max_wall_time=max_wall_time, log=log)
+            ran = runner(order, out, workers=workers, scheduler=scheduler, max_wall_time=max_wall_time, log=log,
+                         progress=progress)
         except KeyboardInterrupt:
             write_table(build_table(points, out), out, {**(meta or {}), "interrupted": True})
             raise
@@ -146,10 +156,31 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _bar(n: int, log):
+def _check_out(out: Path, *, resume: bool, force: bool) -> None:
+    """Before anything runs: *out* is (or can be made) a writable directory, and an earlier sweep in it is continued
+    (*resume*) or replaced (*force*), never silently overwritten."""
+    from multiscale.errors import OutputError
+    from multiscale.outputs import OutputSet
+
+    OutputSet(out, list(TABLE_NAMES), force=True).check()   # a file, a symlink, a read-only or full file system
+    if resume or force:
+        return
+    earlier = [n for n in TABLE_NAMES if (out / n).exists()]
+    n_points = len(list((out / "points").glob("*.h5"))) if (out / "points").is_dir() else 0
+    if earlier or n_points:
+        what = f"{n_points} point file(s)" if n_points else ", ".join(earlier)
+        raise OutputError(f"--out {out} holds an earlier sweep ({what}): --resume continues it, --force runs every "
+                          "point again and replaces it, or choose another directory")
+
+
+#: the table files of a sweep (beside ``points/``)
+TABLE_NAMES = ("sweep.h5", "sweep.csv", "sweep.png")
+
+
+def _bar(n: int, progress: bool):
     from tqdm import tqdm
 
-    return tqdm(total=n, desc="sweep", unit="point", disable=log is None, leave=False, file=__import__("sys").stderr)
+    return tqdm(total=n, desc="sweep", unit="point", disable=not progress, leave=False, file=__import__("sys").stderr)
 
 
 def _report(log, i, n, point, r):
@@ -157,9 +188,9 @@ def _report(log, i, n, point, r):
     log(f"  [{i}/{n}] {point.key} {point.label() or ''} -> {r['status']} ({r['wall_time']:.1f} s) {extra}")
 
 
-def _run_serial(points, out, *, max_wall_time, log, **_):
+def _run_serial(points, out, *, max_wall_time, log, progress=False, **_):
     ran = []
-    with _bar(len(points), log) as bar:
+    with _bar(len(points), progress) as bar:
         for i, p in enumerate(points, 1):
             r = run_point(p.as_dict(), str(out), max_wall_time)
             bar.update(1)
@@ -168,7 +199,7 @@ def _run_serial(points, out, *, max_wall_time, log, **_):
     return ran
 
 
-def _run_dask(points, out, *, workers, scheduler, max_wall_time, log):
+def _run_dask(points, out, *, workers, scheduler, max_wall_time, log, progress=False):
     import logging
 
     import dask
@@ -202,7 +233,7 @@ def _run_dask(points, out, *, workers, scheduler, max_wall_time, log):
                                     key=f"multiscale-point-{p.key}-{token}", priority=len(points) - rank)
                 of[fut.key] = p
                 futures.append(fut)
-            bar = _bar(len(futures), log)
+            bar = _bar(len(futures), progress)
             for i, fut in enumerate(as_completed(futures), 1):
                 bar.update(1)
                 p = of[fut.key]

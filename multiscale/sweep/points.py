@@ -81,7 +81,21 @@ def parse_vary(framework: str, spec: str) -> tuple[str, list]:
     key = canonical(framework, name)
     vals = parse_list(values, f"--vary/--set {key}", kind=int if key in _INTS else float, low=0.0,
                       low_inclusive=key == "seed", unique=True, example="q1=5,10,20")
+    _check_cell_values(framework, key, vals)
     return key, [v if key in _INTS else float(f"{v:.12g}") for v in vals]
+
+
+def _check_cell_values(framework: str, key: str, vals) -> None:
+    """A value the framework's own option schema refuses (``dimension=4``) is bad input now, not a refused point
+    later: each point's refusal is for what only that point's cell can tell (too few particles, a budget)."""
+    from multiscale import registry
+    from multiscale.frameworks.base import convert
+
+    fw = registry.get(framework)
+    spec = fw.OPTIONS.get(key) or fw.CELL_OPTIONS.get(key)
+    if spec is not None:
+        for v in vals:
+            convert(f"--vary/--set {key}", spec, v)
 
 
 def parse_set(framework: str, spec: str) -> tuple[str, float]:
