@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from multiscale.errors import BudgetError, ParameterError
 
 __all__ = ["Criterion", "Plan", "plan", "contention", "cap_ranks", "DEFAULT_MAX_WALL_TIME", "BYTES_PER_PARTICLE",
-           "default_max_memory", "set_memory_budget"]
+           "default_max_memory", "set_memory_budget", "check_budget", "repeat"]
 
 #: runs predicted to take longer than this on an idle core (s) are refused unless --max-wall-time raises it
 DEFAULT_MAX_WALL_TIME = 7200.0
@@ -217,6 +217,15 @@ def plan(criteria: list[Criterion], *, safety: float = 1.0, dt: float | None = N
         raise BudgetError(f"the run needs {particles:.3g} particles, about {memory / 1e9:.3g} GB of memory, more than "
                           f"the {limit_mem / 1e9:.3g} GB allowed (half this machine's memory unless --max-memory GB "
                           "raises it): use a smaller cell (gap, length, resolution)")
+    check_budget(p, max_wall_time)
+    return p
+
+
+def check_budget(p: Plan, max_wall_time: float | None = None) -> None:
+    """Refuse (BudgetError) a plan predicted to take longer than *max_wall_time* (s), or, without it, longer than
+    :data:`DEFAULT_MAX_WALL_TIME` on an idle core; the message names the step, its limit and the remedy."""
+    limit = next(c for c in p.criteria if c.name == p.limiting)
+    particles, time_unit = p.particles, p.time_unit
     if max_wall_time is None and p.predict(p.steps, loaded=False) > DEFAULT_MAX_WALL_TIME:
         idle = p.predict(p.steps, loaded=False)
         raise BudgetError(
@@ -231,4 +240,13 @@ def plan(criteria: list[Criterion], *, safety: float = 1.0, dt: float | None = N
             f"particles at {p.rate:.3g} particle-steps/s"
             + (f" x{p.load_factor:.2g} machine load" if p.load_factor > 1 else "")
             + f"; to fit, {remedy}, lower the resolution, or raise --max-wall-time")
+
+
+def repeat(p: Plan, runs: int, max_wall_time: float | None = None) -> Plan:
+    """*p* as *runs* runs of its steps one after the other (configurations, a reference run): steps and predicted
+    time multiplied, the budget checked again on the whole."""
+    if runs > 1:
+        p.steps = int(p.steps) * int(runs)
+        p.predicted_wall_time = p.predict(p.steps)
+        check_budget(p, max_wall_time)
     return p

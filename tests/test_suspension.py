@@ -16,7 +16,7 @@ import pytest
 
 import multiscale as ms
 from multiscale.cli import main
-from multiscale.errors import FileFormatError, ParameterError
+from multiscale.errors import BudgetError, FileFormatError, ParameterError
 from multiscale.suspension import confinement, placement, rheology, stl
 from multiscale.suspension.bodies import body_radius_spacings, body_sites, disk_sites, removed_sites
 from multiscale.viscometer import Viscometer
@@ -432,7 +432,21 @@ def test_a_short_suspension_run_reports_its_keys(enc, tmp_path):
     assert d["solid_fraction"] == pytest.approx(math.pi * ((math.sqrt(5) + .5) * 5e-5) ** 2 / (24 * 5e-5 * 1e-3))
     assert d["relative_viscosity"] == pytest.approx(d["nu_effective"] / 5.0e-5)
     assert d["spin_ratio"] > 0.3       # spins with the shear (free disk: -gamma_dot/2, ratio 1)
+    # the fluid's target is not the suspension's answer: an error against it, no pass/fail (it always read fail)
+    assert d["error"] == pytest.approx(r.nu / r.nu_target - 1) and r.extra["verdict"].startswith("none")
     json.dumps(d, default=float)
+
+
+def test_the_plan_counts_every_configuration_and_the_reference_run(enc):
+    """K configurations and the reference cell are K + 1 runs of the same steps: the prediction and the budget
+    cover them all (it counted one: a 45 s prediction ran 98 s)."""
+    one = Viscometer(enc, solid_fraction=0.05, configurations=1, adaptive=False).setup.plan
+    three = Viscometer(enc, solid_fraction=0.05, configurations=3, adaptive=False).setup.plan
+    assert three.dt == one.dt and three.steps * 2 == one.steps * 4
+    assert three.predicted_wall_time > 1.9 * one.predicted_wall_time
+    budget = 1.2 * one.predicted_wall_time          # fits two runs' prediction, not four
+    with pytest.raises(BudgetError, match="--max-wall-time"):
+        Viscometer(enc, solid_fraction=0.05, configurations=3, adaptive=False, max_wall_time=budget)
 
 
 def test_a_sweep_point_builds_the_suspension_cell():

@@ -51,7 +51,7 @@ from multiscale._paths import forcefields_dir
 from multiscale.errors import ParameterError, UnknownNameError
 from multiscale.scene import PairTerm, Part, Scene, Stage
 from multiscale.frameworks.sph_ulsph import ulsph_term
-from multiscale.timestep import Criterion, plan
+from multiscale.timestep import Criterion, plan, repeat
 from multiscale.watchdog import Limits
 
 __all__ = ["presets", "preset", "criteria", "contact", "build_setup", "PACKINGS"]
@@ -445,4 +445,8 @@ def build_setup(enc, *, gap=None, wall_speed=None, preset_name="quick", seed=1, 
                   name="sph", info=info)
     for ex in extras:
         ex.finish(setup, cell)
+    # extras may run K configurations (one replica each) and the same cell without them (the reference): the plan
+    # and its budget count every run, not one
+    runs = len(setup.seeds) + (1 if any(getattr(ex, "reference", None) is not None for ex in extras) else 0)
+    repeat(pl, runs, max_wall_time)
     return setup

@@ -318,6 +318,7 @@ class SuspendedBodies:
         setup.post_run = tuple(setup.post_run) + (SuspensionMeasurement.hook(setup, self, lay),)
         if setup.stress is not None:   # the start-up fit is not a suspension viscometer (docs/suspensions.md)
             setup.primary = "nu_stress"
+        setup.judged = False   # its viscosity is not the fluid's target (relative_viscosity is the answer)
         setup.n_particles += lay["count"] * (len(lay["sites"]) - len(lay["removed"]))
         raised = cell.get("resolution_raised_from")
         setup.plan.notes.append(note(lay["confinement"], lay["dimension"], raised_from=raised,

@@ -117,6 +117,7 @@ class Salt:
         setup.post_run = tuple(setup.post_run) + (SuspensionMeasurement.hook(setup, self, layout, "salt_fraction"),)
         if setup.stress is not None:   # as for the disks: the wall-stress route is the measurement
             setup.primary = "nu_stress"
+        setup.judged = False   # its viscosity is not the fluid's target (relative_viscosity is the answer)
 
 
 def _none(T: int):

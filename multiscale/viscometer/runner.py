@@ -454,8 +454,12 @@ class Viscometer:
         err = result.error
         if err is None:
             return
+        result.extra["accept"] = self.accept
+        if not self.setup.judged:
+            result.extra["verdict"] = ("none: the fluid's target is not this cell's answer (a suspension's viscosity "
+                                       "is its fluid's x relative_viscosity)")
+            return
         within = abs(err) <= self.accept
         consistent = abs(err) <= 2 * total
-        result.extra["accept"] = self.accept
         result.extra["verdict"] = ("pass" if within else "fail") + (
             "" if consistent else " (the target is outside 2 sigma of the measurement)")

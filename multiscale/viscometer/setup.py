@@ -123,6 +123,9 @@ class Setup:
         Label of progress bars.
     info : dict
         Metadata saved with the result (geometry, preset); never read by the protocol.
+    judged : bool
+        The cell measures what its encoding targets, so the result carries a pass/fail verdict against it (False:
+        a suspension or salted cell, whose viscosity is its fluid's times its relative viscosity; verdict "none").
     """
 
     scene_for: Callable[[int], Scene]
@@ -156,6 +159,8 @@ class Setup:
     primary: str = "nu_fit"
     name: str = "viscometer"
     info: dict = field(default_factory=dict)
+    #: the cell measures what its encoding targets (False: a suspension, whose viscosity is not its fluid's)
+    judged: bool = True
 
     def __post_init__(self):
         if not isinstance(self.solution, CouetteSolution):
