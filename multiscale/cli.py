@@ -22,7 +22,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2."""
 
     def error(self, message: str):  # noqa: D401 - argparse API
-        raise InputError(f"{self.prog}: {message} (see '{self.prog} --help')")
+        # "multiscale: error: " is the message's frame: the subcommand is named once, the top level not twice
+        sub = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        raise InputError((f"{sub}: " if sub else "") + f"{message} (see '{self.prog} --help')")
 
 
 from multiscale.jsonio import print_json  # noqa: E402  (the one JSON layer; re-exported for the subcommands)

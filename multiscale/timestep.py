@@ -234,12 +234,12 @@ def check_budget(p: Plan, max_wall_time: float | None = None) -> None:
             f"lower the resolution or pass --max-wall-time {10 ** math.ceil(math.log10(idle)):g} to run it anyway")
     if max_wall_time is not None and p.predicted_wall_time > max_wall_time:
         remedy = limit.remedy or f"relax {limit.name}"
+        # the advice first: a long formula must not push it past the one line's cap
         raise BudgetError(
-            f"predicted run time {p.predicted_wall_time:.3g} s exceeds --max-wall-time {max_wall_time:g} s: "
-            f"{p.steps} steps of dt = {p.dt:.3g} {time_unit} (limited by {limit.name}: {limit.formula}) x {particles} "
-            f"particles at {p.rate:.3g} particle-steps/s"
-            + (f" x{p.load_factor:.2g} machine load" if p.load_factor > 1 else "")
-            + f"; to fit, {remedy}, lower the resolution, or raise --max-wall-time")
+            f"predicted run time {p.predicted_wall_time:.3g} s exceeds --max-wall-time {max_wall_time:g} s; to fit, "
+            f"raise --max-wall-time, lower the resolution or {remedy}: {p.steps} steps of dt = {p.dt:.3g} {time_unit} "
+            f"x {particles} particles (limited by {limit.name}: {limit.formula}) at {p.rate:.3g} particle-steps/s"
+            + (f" x{p.load_factor:.2g} machine load" if p.load_factor > 1 else ""))
 
 
 def repeat(p: Plan, runs: int, max_wall_time: float | None = None) -> Plan:

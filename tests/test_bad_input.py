@@ -149,6 +149,10 @@ OTHER_CLI_CASES = [
     ("unknown_framework", ["viscometer", "nosuch", "--fluid", "oil"], ["unknown framework", "multiscale frameworks"]),
     ("unknown_command", ["nosuchcommand"], ["invalid choice"]),
     ("encode_zero_gap", ["encode", "sph", "--fluid", "oil", "--gap", "0"], ["gap", "> 0"]),
+    # the top level names itself once ("multiscale: error: multiscale: ..." before), a --set its own form
+    ("unrecognized_once", ["validate", "sph", "--fluid", "oil", "--export", "x"], ["error: unrecognized arguments"]),
+    ("set_without_value", ["sweep", "sph", "--set", "q1"], ["--set 'q1'", "NAME=VALUE"]),
+    ("sweep_near_name", ["sweep", "sph", "--vary", "q=1,2"], ["did you mean q1?"]),
     ("encode_fluid_and_viscosity", ["encode", "sph", "--fluid", "oil", "--viscosity", "1e-5"], ["--viscosity", "both"]),
     ("encode_coarse", ["encode", "sph", "--fluid", "oil", "--resolution", "2"], ["resolution"]),
     ("encode_unknown_framework", ["encode", "nosuch", "--fluid", "oil"], ["unknown framework"]),

@@ -286,7 +286,9 @@ def test_packing_is_bulk_particles_per_bin_over_the_lattice():
 @pytest.mark.parametrize("argv, words", [
     (["--lower", "dpd:water"], "--upper"),
     (["--lower", "nope:water", "--upper", "sph:water"], "unknown framework"),
-    (["--lower", "dpd:nowater", "--upper", "sph:water"], "--lower"),
+    (["--lower", "dpd:nowater", "--upper", "sph:water"], "--lower dpd:nowater: unknown fluid"),
+    (["--lower", "dpd:water", "--upper", "sph:density=997,viscosity=-5e-6"], "must be positive"),
+    (["--lower", "dpd:water", "--upper", "dpd:water"], "beside an athermal one"),
     (["--lower", "dpd:water", "--upper", "sph:density=abc,viscosity=1e-6"], "numbers"),
     (["--lower", "dpd:water", "--upper", "sph:water", "--split", "0.05"], "split"),
     (["--lower", "sph:water", "--upper", "sph:oil"], "thermal"),

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from multiscale.errors import InputError
+from multiscale.errors import InputError, shorten
 
 __all__ = ["add_arguments", "parse_layer", "run_layered"]
 
@@ -37,9 +37,11 @@ def parse_layer(text: str | None, flag: str):
     from multiscale.generic import generic
     from multiscale.lists import parse_pairs
 
-    if not text or ":" not in text:
-        raise InputError(f"{flag} needs FRAMEWORK:FLUID (e.g. {flag} dpd:water or {flag} "
-                         "sph:density=997,viscosity=5e-6), got " + repr(text))
+    example = "dpd:water" if flag == "--lower" else "sph:water or sph:density=997,viscosity=5e-6"
+    if not text:
+        raise InputError(f"viscometer layered needs {flag} FRAMEWORK:FLUID (e.g. {flag} {example})")
+    if ":" not in text:
+        raise InputError(f"{flag} needs FRAMEWORK:FLUID (e.g. {flag} {example}), got {shorten(repr(text), 60)}")
     fw, fluid_spec = text.split(":", 1)
     if fw not in registry.names():
         raise InputError(f"{flag} {text}: unknown framework {fw!r}; use one of: {', '.join(registry.names())}")
@@ -51,17 +53,20 @@ def parse_layer(text: str | None, flag: str):
             raise InputError(str(exc).splitlines()[0]) from None
         if set(kv) - {"density", "viscosity", "name"} or not {"density", "viscosity"} <= set(kv):
             raise InputError(f"{flag} {text}: an inline fluid is density=RHO,viscosity=NU (kg/m^3, m^2/s)")
+    if kv is not None:
+        try:
+            rho, nu = float(kv["density"]), float(kv["viscosity"])
+        except ValueError:
+            raise InputError(f"{flag} {text}: density and viscosity must be numbers") from None
     try:
         if kv is not None:
-            fluid = Fluid(name=kv.get("name", "custom"), density=float(kv["density"]),
-                          kinematic_viscosity=float(kv["viscosity"]))
+            fluid = Fluid(name=kv.get("name", "custom"), density=rho, kinematic_viscosity=nu)
         else:
             fluid = load_fluid(fluid_spec)
         return generic(fluid, framework=fw)
-    except ValueError:
-        raise InputError(f"{flag} {text}: density and viscosity must be numbers") from None
-    except Error as exc:
-        raise InputError(f"{flag} {text}: {str(exc).splitlines()[0]}") from None
+    except Error as exc:   # an unknown fluid, a negative viscosity, ...: the checker's own words, for this flag
+        why = str(exc).splitlines()[0].replace(" (or give --density and --viscosity)", "")
+        raise InputError(f"{flag} {shorten(text, 60)}: {why}") from None
 
 
 #: viscometer flags a layered cell sets itself (its preset and regions): refused, not dropped

@@ -240,9 +240,10 @@ def build_setup(lower, upper, *, split=0.5, preset_name="quick", seed=1, duratio
     for k, enc in encs.items():  # preset options of the framework that owns the region
         opts[k] = {**pr.get(enc.framework, {}), **opts[k]}
     order = sorted(encs, key=lambda k: not getattr(registry.get(encs[k].framework), "region_sets_pressure", False))
-    if not getattr(registry.get(encs[order[0]].framework), "region_sets_pressure", False):
+    setters = [k for k in encs if getattr(registry.get(encs[k].framework), "region_sets_pressure", False)]
+    if len(setters) != 1:   # one region sets the pressure, the other balances it (two of either kind cannot)
         raise ParameterError("a layered scene needs a thermal region that sets the pressure (e.g. dpd) beside an "
-                             f"athermal one; got {lower.framework} below and {upper.framework} above")
+                             f"athermal one (e.g. sph); got {lower.framework} below and {upper.framework} above")
     regions: dict[str, Region] = {}
     pressure = None
     for k in order:

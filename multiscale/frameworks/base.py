@@ -457,9 +457,10 @@ class Framework(abc.ABC):
                     owners.setdefault(k, []).append(other)
         if owners:
             k, fws = next(iter(owners.items()))
-            raise ParameterError(f"--{k.replace('_', '-')} is an option of {', '.join(fws)}, not of {self.name}; "
-                                 f"the {self.name} viscometer takes: "
-                                 f"{', '.join('--' + o.replace('_', '-') for o in self.CELL_OPTIONS) or 'no cell options'}")
+            takes = ", ".join("--" + o.replace("_", "-") for o in self.CELL_OPTIONS)
+            raise ParameterError(f"--{k.replace('_', '-')} is an option of {', '.join(fws)}, not of {self.name} "
+                                 f"(see 'multiscale viscometer --help'); the {self.name} viscometer takes: "
+                                 + (shorten(takes, 160) if takes else "no cell options"))
         return self.cell_options(**mine)
 
     def __repr__(self) -> str:
@@ -472,8 +473,8 @@ def _cli_converter(flag: str, spec: Spec):
     def conv(text):
         value: Any = text
         if spec.kind is not str:
-            try:
-                value = float(text)
+            try:   # an integer as typed stays one (its message then reads "got 0", not "got 0.0")
+                value = int(text) if spec.kind is int and text.strip().lstrip("+-").isdigit() else float(text)
             except ValueError:
                 raise argparse.ArgumentTypeError(f"{flag} must be a number ({spec.unit}), got {shorten(repr(text))}") from None
         try:

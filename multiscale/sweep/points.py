@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
-from multiscale.errors import ParameterError
+from multiscale.errors import ParameterError, shorten
 
 __all__ = ["Point", "names", "canonical", "parse_vary", "parse_set", "grid", "control_variables", "reference",
            "LEVELS", "ALIASES", "MAX_POINTS"]
@@ -63,21 +63,26 @@ def canonical(framework: str, name: str) -> str:
     key = ALIASES.get(name, name)
     known = names(framework)
     if key not in known:
-        raise ParameterError(f"unknown sweep parameter {name!r} for {framework}; use one of: "
-                             + ", ".join(known + sorted(a for a, k in ALIASES.items() if k in known)))
+        import difflib
+
+        spellings = known + sorted(a for a, k in ALIASES.items() if k in known)
+        near = difflib.get_close_matches(str(name), spellings, n=1)   # first: the line is capped, the list is long
+        raise ParameterError(f"unknown sweep parameter {shorten(repr(name), 40)} for {framework}"
+                             + (f" (did you mean {near[0]}?)" if near else "") + "; use one of: " + ", ".join(spellings))
     return key
 
 
-def parse_vary(framework: str, spec: str) -> tuple[str, list]:
+def parse_vary(framework: str, spec: str, flag: str = "--vary") -> tuple[str, list]:
     """``"q1=5,10,20"`` -> ``("q1", [5.0, 10.0, 20.0])`` (aliases resolved, values checked)."""
     from multiscale.lists import parse_list
 
+    form, example = ("NAME=VALUE", "q1=10") if flag == "--set" else ("NAME=x1,x2,...", "q1=5,10,20")
     if not isinstance(spec, str):
-        raise ParameterError("--vary takes NAME=x1,x2,... (e.g. --vary q1=5,10,20)")
+        raise ParameterError(f"{flag} takes {form} (e.g. {flag} {example})")
     name, sep, values = spec.partition("=")
     name = name.strip()
     if not sep or not name or not values.strip():
-        raise ParameterError(f"--vary {spec[:80]!r}: expected NAME=x1,x2,... (e.g. --vary q1=5,10,20)")
+        raise ParameterError(f"{flag} {spec[:80]!r}: expected {form} (e.g. {flag} {example})")
     key = canonical(framework, name)
     vals = parse_list(values, f"--vary/--set {key}", kind=int if key in _INTS else float, low=0.0,
                       low_inclusive=key == "seed", unique=True, example="q1=5,10,20")
@@ -100,7 +105,7 @@ def _check_cell_values(framework: str, key: str, vals) -> None:
 
 def parse_set(framework: str, spec: str) -> tuple[str, float]:
     """``"c0=0.4"`` -> ``("c0", 0.4)``: one fixed value of the base point."""
-    key, vals = parse_vary(framework, spec)
+    key, vals = parse_vary(framework, spec, flag="--set")
     if len(vals) != 1:
         raise ParameterError(f"--set {spec!r}: give one value (use --vary for a list)")
     return key, vals[0]
