@@ -265,13 +265,49 @@ def _cmd_viscometer(args) -> int:
 
 
 def _add_framework_options(p) -> None:
-    """Every registered framework's cell options (its ``add_user_options``), in one group per framework."""
+    """Every registered framework's cell options (its ``add_user_options``), in one group per framework; an option
+    several frameworks take is listed once, in its own group, naming each of them with its unit."""
     from multiscale import registry
+    from multiscale.frameworks.base import _cli_converter
 
+    owners: dict[str, list] = {}
+    for name in registry.names():
+        for key, spec in registry.get(name).CELL_OPTIONS.items():
+            owners.setdefault(key, []).append((name, spec))
+    shared = {k: v for k, v in owners.items() if len(v) > 1}
+    if shared:
+        g = p.add_argument_group("cell options of several frameworks (each checks its own bounds)")
+        for key, specs in shared.items():
+            first = specs[0][1]
+            flag = "--" + key.replace("_", "-")
+            names = [n for n, _ in specs]
+            units = (f"{first.unit}; {', '.join(names)}" if len({s.unit for _, s in specs}) == 1
+                     else "; ".join(f"{n}: {s.unit}" for n, s in specs))
+            kw: dict = {"dest": key, "default": None, "help": f"{first.doc} ({units})".replace("%", "%%")}
+            if first.kind is bool:
+                kw.update(action="store_const", const=True)
+            else:
+                same = all((s.kind, s.low, s.high, s.choices) == (first.kind, first.low, first.high, first.choices)
+                           for _, s in specs)
+                kw.update(type=_cli_converter(flag, first) if same else _number(flag), metavar=key.upper())
+            g.add_argument(flag, **kw)
     for name in registry.names():
         fw = registry.get(name)
-        if fw.CELL_OPTIONS:
+        if any(k not in shared for k in fw.CELL_OPTIONS):
             fw.add_user_options(p.add_argument_group(f"{name} cell options"))
+
+
+def _number(flag: str):
+    """A number as typed (the framework that runs checks its bounds: consume_user_options)."""
+    import argparse
+
+    def conv(text):
+        try:
+            return int(text) if text.strip().lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text[:40]!r}") from None
+
+    return conv
 
 
 def add_subcommands(sub) -> None:

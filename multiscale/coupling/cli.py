@@ -17,8 +17,12 @@ from multiscale.errors import InputError, shorten
 __all__ = ["add_arguments", "parse_layer", "run_layered"]
 
 
-def add_arguments(p) -> None:
+def add_arguments(parser) -> None:
     """The layered cell's flags on the ``viscometer`` parser (used with FRAMEWORK = layered)."""
+    p = parser.add_argument_group(
+        "layered cell (multiscale viscometer layered)",
+        "a DPD layer and an SPH layer in one Couette cell; it also takes --preset, --replicas, --reversals, --accept, "
+        "--duration, --dt, --np, --seed, --max-wall-time, --out, --export, --json (docs/coupling.md)")
     p.add_argument("--lower", metavar="FRAMEWORK:FLUID", help="layered: the layer on the wall at rest (e.g. dpd:water)")
     p.add_argument("--upper", metavar="FRAMEWORK:FLUID", help="layered: the layer under the moving wall (e.g. sph:water)")
     p.add_argument("--split", type=float, default=0.5, help="layered: lower-layer thickness / gap (default 0.5)")
