@@ -131,6 +131,7 @@ def test_viscometer_report_on_a_small_ladder(tmp_path):
     md = Path(res["paths"]["markdown"]).read_text()
     assert "| N across gap |" in md and "Cheapest resolution" in md
     assert "at least 3" in res["convergence"]["statement"] and res["convergence"]["statement"] in md
+    assert "nan" not in md.split("| N across gap |")[0] and "no order: 2 rungs" in md   # it read "order p = nan"
     assert Path(res["paths"]["plot"]).stat().st_size > 10_000
     # a second report reuses the finished rungs (resumable through the sweep's point files)
     again = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)

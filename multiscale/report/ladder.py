@@ -123,8 +123,8 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
           + (" (and " + ", ".join(f"{k} = {v:.4g}" for k, v in held.items()) + ", the default cell's)" if held else "")
           + ". Errors are "
           f"relative to the {ref['nu_fit']['method']} value of ν̂ fit = {ref['nu_fit']['value']:.5g} {vu} "
-          f"(order p = {ref['nu_fit']['order']:.2f}) and of ν̂ half = {ref['nu_half']['value']:.5g} {vu} "
-          f"({ref['nu_half']['method']}, p = {ref['nu_half']['order']:.2f}); 'fit vs target' is against the "
+          f"({_order(ref['nu_fit'], len(done))}) and of ν̂ half = {ref['nu_half']['value']:.5g} {vu} "
+          f"({ref['nu_half']['method']}, {_order(ref['nu_half'], len(done))}); 'fit vs target' is against the "
           "viscosity asked for (includes the viscosity-model error).", "",
           markdown_table(rows, VISC_COLUMNS), "",
           f"Convergence of ν̂ fit over every rung (weighted fits of ν = ν∞ + A N^-p, "
@@ -193,3 +193,9 @@ def _plot_viscometer(rows, ref, nu, path, unit) -> Path:
     return save_figure(fig, path)
 
 
+def _order(ref: dict, rungs: int) -> str:
+    """"order p = 1.93", or why there is none (an order needs three rungs; "nan" said nothing)."""
+    p = ref.get("order")
+    if p is not None and math.isfinite(p):
+        return f"order p = {p:.2f}"
+    return f"no order: {rungs} rung{'s' if rungs != 1 else ''} (an order needs 3)" if rungs < 3 else "no order fitted"

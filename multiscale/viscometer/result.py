@@ -111,6 +111,7 @@ class ViscometerResult:
                   "limiting_criterion": self.plan.get("limiting"), "predicted_wall_time": self.plan.get("predicted_wall_time"),
                   "units": dict(self.units), "solution": self.solution_name, "gap": self.gap, "wall_speed": self.wall_speed,
                   "notes": list(self.notes), **self.extra})
+        d.setdefault("nu_stress", None)   # a contract key: null when the cell or the run had no steady stress
         return d
 
     def __repr__(self) -> str:
