@@ -161,7 +161,7 @@ class EquilibriumRun:
             dt=st.plan.dt, wall_time=time.perf_counter() - t0, t=r["t"], running=r["running"],
             running_stderr=r["running_stderr"], mapping=dict(self.encoded.mapping))
         if out is not None:
-            result.output = str(Path(out) / "greenkubo.h5")
+            result.output = str(Path(out).resolve() / "greenkubo.h5")
             result.save(result.output)
         return result
 

@@ -247,10 +247,10 @@ def write_outputs(plan: OutputPlan, args, command, data, summary, plot_fn):
     for out_set in plan.sets:
         out_set.save(writer_for(out_set.names), what=f"the {command} results")
     out = {}
-    if plan.h5 is not None:
-        out["output"] = str(args.out)
+    if plan.h5 is not None:   # absolute, as the viscometer's: a path the user can open from anywhere
+        out["output"] = os.path.abspath(str(args.out))
     if plan.png is not None:
-        out["plot"] = str(args.plot) if getattr(args, "plot", None) else str(plan.png)
+        out["plot"] = os.path.abspath(str(args.plot) if getattr(args, "plot", None) else str(plan.png))
     return out
 
 
