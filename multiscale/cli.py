@@ -9,6 +9,7 @@ user unless ``MULTISCALE_DEBUG=1`` is set.
 from __future__ import annotations
 
 import argparse
+import re
 import os
 import sys
 from typing import Sequence
@@ -20,6 +21,13 @@ __all__ = ["main", "build_parser"]
 
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse reads "-1e-5" as an option (its negative-number pattern has no exponent), so "--viscosity -1e-5"
+        # said "expected one argument" instead of "must be positive"; no flag of ours looks like a number
+        if hasattr(self, "_negative_number_matcher"):
+            self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
     def error(self, message: str):  # noqa: D401 - argparse API
         # "multiscale: error: " is the message's frame: the subcommand is named once, the top level not twice
