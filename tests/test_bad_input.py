@@ -84,6 +84,8 @@ def _check(rc, err, out_dir, code=2):
 # (id, argv with {OUT} and {f:key} placeholders, words the message must contain)
 VISCOMETER_CASES = [
     ("negative_gap", ["--fluid", "oil", "--gap", "-1"], ["--gap", "positive"]),
+    # a negative number in exponent form is a value, not an option ("expected one argument" before)
+    ("negative_exponent_speed", ["--fluid", "oil", "--wall-speed", "-2e-3"], ["--wall-speed", "positive"]),
     # two definitions of the fluid: the second was silently dropped (the run was oil's)
     ("fluid_and_density", ["--fluid", "oil", "--density", "1000", "--viscosity", "1e-5"], ["--fluid", "--density", "both"]),
     ("non_numeric_gap", ["--fluid", "oil", "--gap", "abc"], ["--gap", "number"]),
