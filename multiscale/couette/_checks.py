@@ -8,10 +8,6 @@ import numpy as np
 from multiscale.errors import ParameterError
 
 
-# ---------------------------------------------------------------------------
-# validation helpers
-# ---------------------------------------------------------------------------
-
 def _as_float_array(value, name):
     try:
         arr = np.asarray(value, dtype=float)

@@ -4,11 +4,7 @@ from __future__ import annotations
 
 from ._checks import _check_positive, _check_speed
 
-__all__ = ['reynolds', 'mach', 'diffusion_time']
-
-# ---------------------------------------------------------------------------
-# small helpers
-# ---------------------------------------------------------------------------
+__all__ = ["reynolds", "mach", "diffusion_time"]
 
 def reynolds(U0, d, nu):
     r"""Reynolds number of the gap, :math:`\mathrm{Re} = |U_0|\,d/\nu`.

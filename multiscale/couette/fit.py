@@ -12,7 +12,7 @@ from multiscale.errors import ParameterError
 from ._checks import _as_float_array, _check_positions, _check_positive, _check_speed, _check_times
 from .solution import velocity
 
-__all__ = ['CouetteFit', 'fit_profiles']
+__all__ = ["CouetteFit", "fit_profiles"]
 
 @dataclass(frozen=True, eq=False)
 class CouetteFit:

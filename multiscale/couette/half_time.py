@@ -11,11 +11,7 @@ from multiscale.errors import ParameterError
 from ._checks import _as_float_array, _check_positive, _check_speed, _check_times, _check_unit_interval
 from .solution import _steady, half_time_constant, velocity
 
-__all__ = ['nu_from_half_time']
-
-# ---------------------------------------------------------------------------
-# estimators
-# ---------------------------------------------------------------------------
+__all__ = ["nu_from_half_time"]
 
 def nu_from_half_time(t, u_mid, d, U0, solution=velocity, *, y_star=None):
     r"""Kinematic viscosity from the half-time of one velocity history.

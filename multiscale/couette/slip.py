@@ -11,7 +11,7 @@ from multiscale.errors import ParameterError
 from ._checks import _as_float_array, _check_positions, _check_positive, _check_speed
 from .solution import _steady, velocity
 
-__all__ = ['SlipFit', 'steady_slip']
+__all__ = ["SlipFit", "steady_slip"]
 
 @dataclass(frozen=True)
 class SlipFit:

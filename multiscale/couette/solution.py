@@ -12,7 +12,7 @@ from multiscale.errors import ParameterError
 
 from ._checks import _check_times, _check_unit_interval, _scalar_or_array
 
-__all__ = ['FO_HALF', 'FO_HALF_LEES_EDWARDS', 'velocity', 'velocity_lees_edwards', 'half_time_constant']
+__all__ = ["FO_HALF", "FO_HALF_LEES_EDWARDS", "velocity", "velocity_lees_edwards", "half_time_constant"]
 
 #: Fourier number at which the mid-gap velocity of start-up Couette flow
 #: reaches a quarter of the wall speed, :math:`u^*(\mathrm{Fo}_{1/2}, 1/2) = 1/4`.
@@ -42,10 +42,6 @@ _T_STEADY = 1.0e3
 #: negligible against 1 in double precision.
 _ERFC_CUT = 6.2
 _EXP_CUT = 41.5
-
-# ---------------------------------------------------------------------------
-# exact solutions
-# ---------------------------------------------------------------------------
 
 def _velocity_fourier(t_star, y_star, terms=None):
     r"""Fourier-series branch of :func:`velocity` for 1-D arrays, t* > 0.
