@@ -96,8 +96,14 @@ class Spec:
         return " and ".join(x for x in (lo, hi) if x) or "any value"
 
 
+def _unit(spec: Spec) -> str:
+    """" (m/s)" in a message; nothing for a dimensionless value ("(-)" read as a stray sign)."""
+    return f" ({spec.unit})" if spec.unit not in ("-", "") else ""
+
+
 def convert(name: str, spec: Spec, value: Any) -> Any:
     """*value* converted to ``spec.kind`` and checked against the bounds (ParameterError otherwise)."""
+
     if spec.kind is bool:
         if isinstance(value, bool):
             return value
@@ -110,26 +116,26 @@ def convert(name: str, spec: Spec, value: Any) -> Any:
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float, str)) and not hasattr(value, "__float__"):
         # float(True) == 1.0: a TOML/JSON true is not a number; nor is a list or a dict
-        raise ParameterError(f"{name} must be a number ({spec.unit}), got {shorten(repr(value))}")
+        raise ParameterError(f"{name} must be a number{_unit(spec)}, got {shorten(repr(value))}")
     try:
         v = spec.kind(float(value)) if spec.kind is int else spec.kind(value)
         if spec.kind is int and float(value) != v:
             raise ValueError
     except OverflowError:
-        raise ParameterError(f"{name} must be finite ({spec.unit}), got a number too large to hold") from None
+        raise ParameterError(f"{name} must be finite{_unit(spec)}, got a number too large to hold") from None
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be {'an integer' if spec.kind is int else 'a number'}"
-                             f" ({spec.unit}), got {shorten(repr(value))}") from None
+                             f"{_unit(spec)}, got {shorten(repr(value))}") from None
     try:
         finite = math.isfinite(float(v))
     except OverflowError:
         finite = False
     if not finite:
-        raise ParameterError(f"{name} must be finite ({spec.unit}), got {shorten(repr(value))}")
+        raise ParameterError(f"{name} must be finite{_unit(spec)}, got {shorten(repr(value))}")
     if spec.low is not None and not (v >= spec.low if spec.low_inclusive else v > spec.low):
-        raise ParameterError(f"{name} must be {spec.describe_range()} ({spec.unit}), got {shorten(repr(value))}")
+        raise ParameterError(f"{name} must be {spec.describe_range()}{_unit(spec)}, got {shorten(repr(value))}")
     if spec.high is not None and v > spec.high:
-        raise ParameterError(f"{name} must be {spec.describe_range()} ({spec.unit}), got {shorten(repr(value))}")
+        raise ParameterError(f"{name} must be {spec.describe_range()}{_unit(spec)}, got {shorten(repr(value))}")
     return v
 
 

@@ -12,10 +12,15 @@ def export_deck(visc, args) -> bool:
     if not args.export:
         return False
     deck = visc.export(args.export, force=getattr(args, "force", False))
+    seeds = list(visc.setup.seeds)
+    # the deck is one replica's; the plan counts all of them
+    rest = ", ".join(map(str, seeds[1:])) if len(seeds) <= 4 else f"{seeds[1]}..{seeds[-1]}"
+    many = (f"; the deck is replica 1 of {len(seeds)} (seed {seeds[0]}; the steps above count all {len(seeds)}): the "
+            f"others differ only in their seed (--seed {rest}) and the viscometer averages them") if len(seeds) > 1 else ""
     if args.json:
-        print_json({"exported": str(deck), "plan": visc.setup.plan.as_dict()})
+        print_json({"exported": str(deck), "plan": visc.setup.plan.as_dict(), "replica_seeds": seeds})
     else:
-        print(f"wrote {deck} ({visc.setup.plan.summary()}); run it with: lmp -in in.lammps")
+        print(f"wrote {deck} ({visc.setup.plan.summary()}); run it with: lmp -in in.lammps{many}")
     return not args.out
 
 
