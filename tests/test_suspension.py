@@ -443,8 +443,9 @@ def test_the_plan_counts_every_configuration_and_the_reference_run(enc):
     one = Viscometer(enc, solid_fraction=0.05, configurations=1, adaptive=False).setup.plan
     three = Viscometer(enc, solid_fraction=0.05, configurations=3, adaptive=False).setup.plan
     assert three.dt == one.dt and three.steps * 2 == one.steps * 4
-    assert three.predicted_wall_time > 1.9 * one.predicted_wall_time
-    budget = 1.2 * one.predicted_wall_time          # fits two runs' prediction, not four
+    idle = [pl.predict(pl.steps, loaded=False) for pl in (one, three)]   # the machine's load left out
+    assert idle[1] > 1.9 * idle[0]
+    budget = 1.2 * idle[0]          # fits two runs' prediction, not four (a loaded prediction is only longer)
     with pytest.raises(BudgetError, match="--max-wall-time"):
         Viscometer(enc, solid_fraction=0.05, configurations=3, adaptive=False, max_wall_time=budget)
 
