@@ -8,7 +8,7 @@ from pathlib import Path
 
 from multiscale.errors import FileFormatError, InputError, MissingFileError, shorten
 from multiscale.progress import show_progress
-from multiscale.viscometer.summary import export_deck, print_notes_and_outputs
+from multiscale.viscometer.summary import export_budget, export_deck, print_notes_and_outputs
 
 __all__ = ["add_subcommands", "read_params_file", "RUN_TABLE"]
 
@@ -199,18 +199,6 @@ def _refuse_couette_options(args, fw) -> None:
         raise InputError(f"{', '.join(given)} {'belongs' if len(given) == 1 else 'belong'} to the Couette viscometer; "
                          "--method greenkubo runs equilibrium "
                          "replicas and has no such option (see 'multiscale greenkubo --help')")
-
-
-#: the wall-time budget (s) of a plan whose deck is only written here: larger than any deck's prediction
-EXPORT_ONLY_BUDGET = 1e30
-
-
-def export_budget(args) -> float | None:
-    """The wall-time budget of the plan: an export that runs nothing here (``--export`` without ``--out``) is not
-    refused for the time its deck would take (the plan it prints still predicts it); ``--max-wall-time`` holds."""
-    if args.max_wall_time is None and getattr(args, "export", None) and not getattr(args, "out", None):
-        return EXPORT_ONLY_BUDGET
-    return args.max_wall_time
 
 
 def _cmd_viscometer(args) -> int:

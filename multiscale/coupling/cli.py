@@ -112,7 +112,7 @@ def run_layered(args) -> int:
     from multiscale.cli import print_json
     from multiscale.coupling.viscometer import LayeredViscometer
     from multiscale.progress import show_progress
-    from multiscale.viscometer_cli import export_budget
+    from multiscale.viscometer.summary import export_budget, export_deck, print_notes_and_outputs
 
     for flag, target in (("--out", args.out), ("--export", args.export)):
         if target and Path(target).exists() and not Path(target).is_dir():
@@ -126,8 +126,6 @@ def run_layered(args) -> int:
                              seed=args.seed, np=args.np, duration=args.duration, dt=args.dt, max_wall_time=export_budget(args),
                              replicas=getattr(args, "replicas", None), reversals=getattr(args, "reversals", None),
                              accept=getattr(args, "accept", None), progress=show_progress(args))
-    from multiscale.viscometer.summary import export_deck
-
     if export_deck(visc, args):
         return 0
     if not args.json:
@@ -153,7 +151,5 @@ def run_layered(args) -> int:
           f"{L.get('interface_mixing_last', float('nan')):.3g} at its end)")
     print(f"  heat flow into the athermal layer (at rest): {L.get('heat_flow', float('nan')):.3g} "
           f"± {L.get('heat_flow_stderr', float('nan')):.2g} W per metre of depth")
-    from multiscale.viscometer.summary import print_notes_and_outputs
-
     print_notes_and_outputs(res)
     return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,7 +81,7 @@ def execute(points: Sequence[Point], out: str | os.PathLike, *, workers: int | N
         Draw a progress bar on stderr (default: when *log* is given and stderr is a terminal).
     """
     if progress is None:
-        progress = log is not None and __import__("sys").stderr.isatty()
+        progress = log is not None and sys.stderr.isatty()
     log = log or (lambda s: None)
     out = Path(out).resolve()   # workers and in-process runs change directory: no relative path past here
     _check_out(out, resume=resume, force=force)
@@ -180,7 +181,7 @@ TABLE_NAMES = ("sweep.h5", "sweep.csv", "sweep.png")
 def _bar(n: int, progress: bool):
     from tqdm import tqdm
 
-    return tqdm(total=n, desc="sweep", unit="point", disable=not progress, leave=False, file=__import__("sys").stderr)
+    return tqdm(total=n, desc="sweep", unit="point", disable=not progress, leave=False, file=sys.stderr)
 
 
 def _report(log, i, n, point, r):

@@ -2,7 +2,19 @@
 
 from __future__ import annotations
 
-__all__ = ["export_deck", "print_notes_and_outputs"]
+__all__ = ["export_budget", "export_deck", "print_notes_and_outputs", "EXPORT_ONLY_BUDGET"]
+
+
+#: the wall-time budget (s) of a plan whose deck is only written here: larger than any deck's prediction
+EXPORT_ONLY_BUDGET = 1e30
+
+
+def export_budget(args) -> float | None:
+    """The wall-time budget of the plan: an export that runs nothing here (``--export`` without ``--out``) is not
+    refused for the time its deck would take (the plan it prints still predicts it); ``--max-wall-time`` holds."""
+    if args.max_wall_time is None and getattr(args, "export", None) and not getattr(args, "out", None):
+        return EXPORT_ONLY_BUDGET
+    return args.max_wall_time
 
 
 def export_deck(visc, args) -> bool:
