@@ -53,15 +53,26 @@ def _cmd_frameworks(args) -> int:
     return 0
 
 
+def fluid_by_name(name: str):
+    """``--fluid NAME``: the named fluid, or exit 2 naming the other way to give one."""
+    from multiscale.errors import UnknownNameError
+    from multiscale.fluid import load_fluid
+
+    try:
+        return load_fluid(name)
+    except UnknownNameError as exc:
+        raise UnknownNameError(f"{exc} (or give --density and --viscosity)") from None
+
+
 def _fluid_from_args(args):
-    from multiscale.fluid import Fluid, load_fluid
+    from multiscale.fluid import Fluid
 
     if getattr(args, "fluid", None):
         given = [f for f, k in (("--density", "density"), ("--viscosity", "viscosity")) if getattr(args, k, None) is not None]
         if given:   # two definitions of the fluid: neither is silently dropped
             raise InputError(f"--fluid {shorten(str(args.fluid), 40)} and {' '.join(given)} both define the fluid; "
                              "give --fluid NAME or --density RHO --viscosity NU")
-        return load_fluid(args.fluid)
+        return fluid_by_name(args.fluid)
     if getattr(args, "density", None) is not None or getattr(args, "viscosity", None) is not None:
         if args.density is None or args.viscosity is None:
             raise InputError("give both --density RHO (kg/m^3) and --viscosity NU (m^2/s), or --fluid NAME")

@@ -105,7 +105,7 @@ def load_fluid(name: str) -> Fluid:
         raise ParameterError(f"a fluid name must be text (a str), got {type(name).__name__}")
     if name not in table:
         raise UnknownNameError(f"unknown fluid {shorten(repr(name), 60)}; known fluids: "
-                               f"{short_list(sorted(table), 12, quote=False)} (or give --density and --viscosity)")
+                               f"{short_list(sorted(table), 12, quote=False)}")
     row = dict(table[name])
     return Fluid(name=name, density=row.pop("density"), kinematic_viscosity=row.pop("kinematic_viscosity"),
                  temperature=row.pop("temperature", 298.15), source=row.pop("source", ""), extra=row)

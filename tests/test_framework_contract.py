@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.parametrize("value,spec,expect", [
     (3, Spec("m"), 3.0), ("2.5", Spec("m"), 2.5), (0, Spec("kT/rc", low_inclusive=True), 0.0),
     (7.0, Spec("-", kind=int), 7), ("quick", Spec("-", kind=str, choices=("quick",)), "quick"),
-    (True, Spec("-", kind=bool), True),
+    (True, Spec("-", kind=bool), True), (float("inf"), Spec("s", infinite=True), float("inf")),
+    ("inf", Spec("s", infinite=True), float("inf")),
 ])
 def test_spec_accepts(value, spec, expect):
     got = convert("x", spec, value)
@@ -44,6 +45,8 @@ def test_spec_accepts(value, spec, expect):
     ([1], Spec("m"), "number"), ("1e400", Spec("m"), "finite"), (float("nan"), Spec("m"), "finite"),
     (7.5, Spec("-", kind=int), "integer"), (11, Spec("-", high=10), "<= 10"),
     ("slow", Spec("-", kind=str, choices=("quick",)), "one of"), (10 ** 400, Spec("m"), "finite"),
+    (float("inf"), Spec("m"), "finite"), (float("-inf"), Spec("s", infinite=True), "finite"),
+    (float("nan"), Spec("s", infinite=True), "finite"),
 ])
 def test_spec_refuses_with_the_rule(value, spec, word):
     with pytest.raises(ParameterError, match=re.escape(word)):
@@ -234,3 +237,23 @@ def test_out_of_tree_plugin_works_in_every_command(tmp_path):
     assert r.returncode == 0, r.stderr
     rep = json.loads(r.stdout)
     assert rep["framework"] == "sph-wide" and [row["status"] for row in rep["rows"]] == ["done", "done"]
+
+
+def test_a_budget_of_inf_is_none_in_both_viscometers():
+    """``max_wall_time=math.inf`` plans the Table 4 cell (69 h predicted) that the default budget refuses;
+    the layered cell takes the same converter (one validation layer)."""
+    import math
+
+    import multiscale as ms
+    from multiscale.coupling import LayeredViscometer
+    from multiscale.errors import BudgetError
+
+    enc = ms.registry.get("sph").preset_encoding("seed-table4")
+    with pytest.raises(BudgetError):
+        ms.Viscometer(enc, preset="seed-table4")
+    st = ms.Viscometer(enc, preset="seed-table4", max_wall_time=math.inf).setup
+    assert st.plan.predicted_wall_time > 3600
+    lower, upper = ms.generic("water", framework="dpd"), ms.generic("water", framework="sph")
+    LayeredViscometer(lower, upper, preset="quick", max_wall_time=math.inf)
+    with pytest.raises(ParameterError, match="finite"):
+        LayeredViscometer(lower, upper, preset="quick", max_wall_time=float("nan"))

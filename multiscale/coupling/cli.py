@@ -69,7 +69,7 @@ def parse_layer(text: str | None, flag: str):
             fluid = load_fluid(fluid_spec)
         return generic(fluid, framework=fw)
     except Error as exc:   # an unknown fluid, a negative viscosity, ...: the checker's own words, for this flag
-        why = str(exc).splitlines()[0].replace(" (or give --density and --viscosity)", "")
+        why = str(exc).splitlines()[0]
         raise InputError(f"{flag} {shorten(text, 60)}: {why}") from None
 
 

@@ -116,10 +116,9 @@ class LayeredViscometer(Viscometer):
                 raise ParameterError(f"{name} must be an EncodedFluid: use multiscale.generic(fluid, framework=...)")
         if np < 1:
             raise ParameterError(f"--np must be >= 1, got {np}")
-        for key, value in (("duration", duration), ("dt", dt), ("max_wall_time", max_wall_time)):
-            if value is not None and not (isinstance(value, (int, float)) and not isinstance(value, bool)
-                                          and math.isfinite(value) and value > 0):
-                raise ParameterError(f"{key} must be a positive finite number, got {value!r}")
+        # the single-method cells' own converters (one validation layer): a budget of math.inf is none
+        duration, dt, max_wall_time = (None if v is None else convert(k, _COMMON[k], v)
+                                       for k, v in (("duration", duration), ("dt", dt), ("max_wall_time", max_wall_time)))
         self.encoded, self.lower, self.upper = lower, lower, upper   # the protocol reads .encoded (the lower layer)
         self.framework = _Scene()
         self.accept = float(convert("accept", _COMMON["accept"], ACCEPT if accept is None else accept))

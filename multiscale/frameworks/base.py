@@ -73,6 +73,8 @@ class Spec:
         Accepted values (strings).
     low_inclusive : bool
         Accept ``low`` itself (``a = 0``: the ideal DPD fluid).
+    infinite : bool
+        Accept ``+inf`` (a budget of ``math.inf``: none); NaN and ``-inf`` stay refused.
     """
 
     unit: str
@@ -84,6 +86,7 @@ class Spec:
     required: bool = False
     choices: tuple | None = None
     low_inclusive: bool = False
+    infinite: bool = False
 
     def describe_range(self) -> str:
         if self.kind is int and self.low is not None and self.high is not None:   # a few integers: name them
@@ -130,7 +133,7 @@ def convert(name: str, spec: Spec, value: Any) -> Any:
         finite = math.isfinite(float(v))
     except OverflowError:
         finite = False
-    if not finite:
+    if not finite and not (spec.infinite and v == math.inf):
         raise ParameterError(f"{name} must be finite{_unit(spec)}, got {shorten(repr(value))}")
     if spec.low is not None and not (v >= spec.low if spec.low_inclusive else v > spec.low):
         raise ParameterError(f"{name} must be {spec.describe_range()}{_unit(spec)}, got {shorten(repr(value))}")

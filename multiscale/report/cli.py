@@ -23,6 +23,10 @@ def _cmd_report(args) -> int:
     log = None if (args.quiet or args.json) else (lambda s: print(s, file=sys.stderr, flush=True))
     out = Path(args.out)
     if args.kind == "viscometer":
+        if args.fluid:
+            from multiscale.cli import fluid_by_name
+
+            fluid_by_name(args.fluid)   # an unknown name: exit 2 naming --density/--viscosity too
         res = viscometer_report(out, fluid=args.fluid, density=args.density, viscosity=args.viscosity,
                                 resolutions=_ints(args.resolutions, "--resolutions", 5) if args.resolutions else None,
                                 workers=args.workers, max_wall_time=args.max_wall_time, resume=not args.fresh, log=log,

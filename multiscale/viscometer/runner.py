@@ -72,7 +72,7 @@ ACCEPT = 0.05
 
 _POSITIVE = Spec("-", low=0.0)
 _COMMON = {"gap": Spec("framework length unit"), "wall_speed": Spec("framework speed unit"),
-           "duration": Spec("Fourier number"), "dt": Spec("framework time unit"), "max_wall_time": Spec("s"),
+           "duration": Spec("Fourier number"), "dt": Spec("framework time unit"), "max_wall_time": Spec("s", infinite=True),
            "accept": Spec("-", high=1.0)}
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 __all__ = ["export_budget", "export_deck", "print_notes_and_outputs", "EXPORT_ONLY_BUDGET"]
 
 
-#: the wall-time budget (s) of a plan whose deck is only written here: larger than any deck's prediction
-EXPORT_ONLY_BUDGET = 1e30
+#: the wall-time budget (s) of a plan whose deck is only written here: none (a Spec with infinite=True takes it)
+EXPORT_ONLY_BUDGET = math.inf
 
 
 def export_budget(args) -> float | None:
