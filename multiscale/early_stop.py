@@ -8,13 +8,22 @@ the steady profile.  :func:`decide` is the rule the viscometer applies to the
 history of fits it makes while the run goes on:
 
 1. enough transient: the last frame is at :math:`t^* \\ge` ``min_fourier``
-   (default 0.15, 1.6 half-times :math:`Fo_{1/2} = 0.0947`; the first
-   mode has then decayed to :math:`e^{-\\pi^2 t^*} = 23 \\%`);
+   (default one half-time, :math:`Fo_{1/2} = 0.0947`: the mid-plane has
+   reached a quarter of :math:`U_0`, so ν half is measurable too);
 2. precise: the fit's relative standard error is below ``tolerance``;
 3. settled: an earlier fit made with at most ``window`` (default 0.8) of
    the present transient (in :math:`t^*`) agrees with the present one to
-   ``drift`` x ``tolerance`` (default a half): the last fifth of the
-   data no longer moves the answer by more than half the tolerance.
+   ``drift`` x ``tolerance`` (default a quarter): the last fifth of the
+   data no longer moves the answer by more than a quarter of the tolerance.
+
+The settled fit, not an elapsed :math:`t^*`, decides.  Replayed on five
+full-length SPH runs (the Table 4 fluid at N = 20 and 50, oil and water in
+the 2D quick cell, oil in 3D; docs/viscometer.md, "Early stop"), this rule stops within 1.3 % of the full-length ν̂ (the
+rule before it, :math:`t^* \\ge 0.15` and a drift of half the tolerance:
+within 1.5 %), earlier where the fit settles early (water: t* = 0.096
+against 0.152) and later where it does not (Table 4 fluid at N = 20:
+0.28 against 0.20, +0.38 % against +1.19 %).  A floor of one half-time with
+the old drift stopped up to +2.2 % off (3D), so both changed together.
 
 Pure functions, no I/O: the viscometer calls :func:`decide` between chunks.
 """
@@ -25,13 +34,14 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from multiscale.couette.solution import FO_HALF
 from multiscale.errors import ParameterError
 
 __all__ = ["Estimate", "Decision", "decide", "MIN_FOURIER", "WINDOW", "DRIFT"]
 
-MIN_FOURIER = 0.15   # t* reached before any stop (1.6 Fo_1/2)
-WINDOW = 0.8         # the reference fit used at most this fraction of the present t*
-DRIFT = 0.5          # ... and must agree to DRIFT x tolerance (1 % at the default 2 %)
+MIN_FOURIER = FO_HALF   # t* reached before any stop: one half-time, u*(t, 1/2) = 1/4
+WINDOW = 0.8            # the reference fit used at most this fraction of the present t*
+DRIFT = 0.25            # ... and must agree to DRIFT x tolerance (0.5 % at the default 2 %)
 
 
 @dataclass(frozen=True)

@@ -15,13 +15,14 @@ def _h(*rows):
 
 
 def test_rule_needs_every_condition():
-    ok = _h((0.12, 1.001, 1e-3), (0.2, 1.0, 1e-3))
+    ok = _h((0.12, 1.004, 1e-3), (0.2, 1.0, 1e-3))
     assert decide(ok, 0.02).stop
-    assert not decide(_h((0.08, 1.0, 1e-3), (0.12, 1.0, 1e-3)), 0.02).stop          # t* < 0.15
+    assert not decide(_h((0.05, 1.0, 1e-3), (0.09, 1.0, 1e-3)), 0.02).stop          # t* < Fo_1/2 = 0.0947
+    assert decide(_h((0.07, 1.0, 1e-3), (0.096, 1.0, 1e-3)), 0.02).stop             # one half-time is enough
     assert not decide(_h((0.12, 1.0, 1e-3), (0.2, 1.0, 0.03)), 0.02).stop           # stderr 3 % > 2 %
-    assert not decide(_h((0.12, 1.02, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop          # moved 2 % > 1 %
-    assert not decide(_h((0.12, 1.011, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop         # moved 1.1 % > 1 %
-    assert decide(_h((0.12, 1.009, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop             # moved 0.9 % < 1 %
+    assert not decide(_h((0.12, 1.02, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop          # moved 2 % > 0.5 %
+    assert not decide(_h((0.12, 1.006, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop         # moved 0.6 % > 0.5 %
+    assert decide(_h((0.12, 1.006, 1e-3), (0.2, 1.0, 1e-3)), 0.02, drift=0.5).stop  # ... < 1 % with drift 0.5
     assert not decide(_h((0.19, 1.0, 1e-3), (0.2, 1.0, 1e-3)), 0.02).stop           # no fit with <= 80 % of t*
     assert not decide([], 0.02).stop
     assert "moved" in decide(_h((0.12, 1.02, 1e-3), (0.2, 1.0, 1e-3)), 0.02).reason
