@@ -59,7 +59,7 @@ def main(argv=None) -> int:
         print(json.dumps(done[str(n)]), flush=True)
     rows = sorted(done.values(), key=lambda r: r["resolution"])
     rich = richardson([r["resolution"] for r in rows], [r["nu_fit"] for r in rows])
-    print(f"| N | q1 | c0 (m/s) | ν̂ fit (m²/s) | error vs target | particles × steps | wall (s) |")
+    print("| N | q1 | c0 (m/s) | ν̂ fit (m²/s) | error vs target | particles × steps | wall (s) |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(f"| {r['resolution']} | {r['q1']:.3g} | {r['c0']:.3g} | {r['nu_fit']:.4g} | {100 * r['err_target']:+.2f} % | "

@@ -10,7 +10,6 @@ Usage: ``python benchmarks/suspension_report.py RUNS_DIR`` with RUNS_DIR holding
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -216,7 +215,8 @@ def _dilute_series(runs: dict, title: str, cell: str, with_fit_route: bool = Fal
 if __name__ == "__main__":
     d = Path(sys.argv[1])
     FIG.mkdir(parents=True, exist_ok=True)
-    _dilute_series(_load(d, "confinement"), "confinement (d = 30 h)", "d = 30 h", with_fit_route=True)
+    conf = _load(d, "confinement")   # the d = 30 h series, drawn beside the fractions too
+    _dilute_series(conf, "confinement (d = 30 h)", "d = 30 h", with_fit_route=True)
     sph = {lab: _load(d, name) for lab, name in (("3D, 16 x 17 x 14 cell (h = d/16)", "spheres"),
                                                   ("3D, 16 x 21 x 11 cell (h = d/20)", "spheres_confinement"))}
     sph = {k: v for k, v in sph.items() if v}

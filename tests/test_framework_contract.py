@@ -8,7 +8,6 @@ temporary venv and drives every command that takes a framework with it.
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys

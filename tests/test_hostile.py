@@ -185,7 +185,7 @@ def test_hostile_title_real_run_creates_no_marker(sandbox):
                                   f"print hello file {MARK}", f"write_data ../{MARK}", "include other.in",
                                   "label again", "jump SELF again", "next v", "plugin load evil.so",
                                   "variable h getenv HOME", "variable p python f",
-                                  f"fix p all python/invoke 1 end_of_step f", "thermo_style custom step ${c}",
+                                  "fix p all python/invoke 1 end_of_step f", "thermo_style custom step ${c}",
                                   "fix bad all ave/time 1 1 1 c_x file ../../escape.dat",
                                   "variable x equal nan", f"log /tmp/{MARK}", "fix 'q' all nve",
                                   "fix r all nve &"],

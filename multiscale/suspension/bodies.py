@@ -54,7 +54,7 @@ import numpy as np
 
 from multiscale.errors import ParameterError
 from multiscale.scene import Part
-from multiscale.suspension.attach import hertz_term, redefine_groups
+from multiscale.suspension.attach import hertz_term
 from multiscale.suspension.placement import Packing, check_fraction, place
 
 __all__ = ["body_sites", "disk_sites", "body_radius_spacings", "removed_sites", "SuspendedBodies", "SuspendedDisks",
