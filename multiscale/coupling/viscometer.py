@@ -108,7 +108,7 @@ class LayeredViscometer(Viscometer):
                  region_options: dict | None = None, frames: int | None = None, replicas: int | None = None,
                  room_probe: bool | None = None, reversals: int | None = None, accept: float = ACCEPT):
         from multiscale.coupling.layered import preset as layered_preset
-        from multiscale.frameworks.base import convert
+        from multiscale.frameworks.base import Spec, convert
         from multiscale.viscometer.runner import _COMMON
 
         for name, enc in (("lower", lower), ("upper", upper)):
@@ -116,8 +116,10 @@ class LayeredViscometer(Viscometer):
                 raise ParameterError(f"{name} must be an EncodedFluid: use multiscale.generic(fluid, framework=...)")
         if np < 1:
             raise ParameterError(f"--np must be >= 1, got {np}")
-        # the single-method cells' own converters (one validation layer): a budget of math.inf is none
-        duration, dt, max_wall_time = (None if v is None else convert(k, _COMMON[k], v)
+        # the single-method cells' converters (one validation layer; a budget of math.inf is none), with the
+        # scene's units: its duration counts steady times of the exact two-layer flow, its time step is SI
+        specs = {**_COMMON, "duration": Spec("steady times"), "dt": Spec("s")}
+        duration, dt, max_wall_time = (None if v is None else convert(k, specs[k], v)
                                        for k, v in (("duration", duration), ("dt", dt), ("max_wall_time", max_wall_time)))
         self.encoded, self.lower, self.upper = lower, lower, upper   # the protocol reads .encoded (the lower layer)
         self.framework = _Scene()
