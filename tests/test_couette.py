@@ -464,3 +464,27 @@ def test_fit_and_slip_bad_inputs():
     with pytest.raises(ParameterError):
         c.diffusion_time(-1.0, 1e-6)
     assert issubclass(ParameterError, ValueError)
+
+
+def test_half_time_stderr_matches_the_spread_over_noise_realisations():
+    """The half-time's error bar (scatter of u_mid about a local cubic over its slope) against the measured
+    spread of nu_half over 300 noisy copies of the same exact history.  At 0.2 % of U0 they agree; at 1 % the
+    stated error is the larger (the first crossing of a noisy curve is biased early and scatters less)."""
+    from multiscale.viscometer.estimate import _half_time_stderr
+
+    t = np.linspace(0.0, 0.6 * TAU, 500)
+    exact = c.velocity(NU * t / D ** 2, 0.5)
+    rng = np.random.default_rng(7)
+    for sigma, lo, hi in ((0.002, 0.8, 1.25), (0.01, 1.0, 2.0)):
+        nus, errs = [], []
+        for _ in range(300):
+            u = exact + sigma * rng.standard_normal(t.size)
+            nu, th = c.nu_from_half_time(t, U0 * u, D, U0)
+            nus.append(nu)
+            errs.append(nu * _half_time_stderr(t, u, th) / th)
+        spread, stated = np.std(nus) / NU, np.median(errs) / NU
+        assert lo < stated / spread < hi, (sigma, stated, spread)
+    # a smooth exact history has next to no scatter: the stated error is tiny, not nan
+    th = c.FO_HALF * TAU
+    assert 0 < _half_time_stderr(t, exact, th) / th < 1e-5
+    assert np.isnan(_half_time_stderr(t[:40], exact[:40], th))    # too few frames near the crossing

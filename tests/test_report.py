@@ -132,6 +132,13 @@ def test_viscometer_report_on_a_small_ladder(tmp_path):
     assert "| N across gap |" in md and "Cheapest resolution" in md
     assert "at least 3" in res["convergence"]["statement"] and res["convergence"]["statement"] in md
     assert "nan" not in md.split("| N across gap |")[0] and "no order: 2 rungs" in md   # it read "order p = nan"
+    # three routes side by side: the fit (with its start delay), the half-time (none), the steady wall stress
+    for k in ("half", "stress"):
+        assert res[f"convergence_{k}"]["statement"] in md and res["monotone"][k]["statement"] in md
+    for r in rows:
+        assert 0 < r["nu_half_stderr"] < 0.05 * r["nu_half"] and np.isfinite(r["lag_time"])
+        assert r["err_half_target"] == pytest.approx(r["nu_half"] / res["target"] - 1)
+        assert abs(r["err_stress_target"]) < 0.10
     assert Path(res["paths"]["plot"]).stat().st_size > 10_000
     # a second report reuses the finished rungs (resumable through the sweep's point files)
     again = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 10), workers=1, log=None)
@@ -201,3 +208,24 @@ def test_cli_report_kbi_and_bad_input(tmp_path):
     bad = _cli("report", "viscometer", "--resolutions", "8,x", "--out", str(tmp_path / "no"))
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "no").exists()
+
+
+# ------------------------------------------- monotonicity of the error against the target
+@pytest.mark.parametrize("n, err, mono, rises", [
+    ([8, 16, 32, 64], [-0.03, -0.012, -0.006, -0.002], True, []),
+    ([64, 8, 32, 16], [-0.002, -0.03, -0.006, -0.012], True, []),           # any order: sorted by N
+    ([8, 16, 32], [-0.03, -0.01, 0.012], False, [(16.0, 32.0, 0.002)]),     # crossed the target and grew
+    ([8, 16, 32], [0.02, -0.01, -0.01], False, [(16.0, 32.0, 0.0)]),        # a flat step is not a fall
+])
+def test_monotone_names_every_rung_where_the_error_grows(n, err, mono, rises):
+    m = report.monotone(n, err)
+    assert m["monotone"] is mono
+    assert [(a, b, pytest.approx(r, abs=1e-12)) for a, b, r in m["rises"]] == rises
+    assert ("falls monotonically" in m["statement"]) is mono
+    for a, b, _ in rises:
+        assert f"N = {a:g} -> {b:g}" in m["statement"]
+
+
+def test_monotone_needs_two_finite_rungs():
+    assert not report.monotone([8], [0.01])["monotone"]
+    assert not report.monotone([8, 16], [0.01, float("nan")])["monotone"]

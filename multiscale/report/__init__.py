@@ -25,10 +25,10 @@ Modules: :mod:`~multiscale.report.tables` (Richardson, cheapest rung, Markdown/C
 """
 
 from multiscale.report.cli import add_subcommands
-from multiscale.report.convergence import discretisation
+from multiscale.report.convergence import discretisation, monotone
 from multiscale.report.kbi import KBI_FRAMES, kbi_report
 from multiscale.report.ladder import viscometer_report
 from multiscale.report.tables import THRESHOLDS, cheapest, markdown_table, richardson
 
 __all__ = ["viscometer_report", "kbi_report", "richardson", "cheapest", "markdown_table", "add_subcommands",
-           "THRESHOLDS", "KBI_FRAMES", "discretisation"]
+           "THRESHOLDS", "KBI_FRAMES", "discretisation", "monotone"]

@@ -36,7 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["discretisation"]
+__all__ = ["discretisation", "monotone"]
 
 
 def _wls(n: np.ndarray, v: np.ndarray, s: np.ndarray, p: float) -> dict:
@@ -160,3 +160,38 @@ def discretisation(n: Sequence[float], v: Sequence[float], stderr: Sequence[floa
                           f"{p1['A'] * x / p1['value']:+.2%} ± {p1['A_err'] * x / abs(p1['value']):.2%} at N = {nmin:g} "
                           f"(2σ bound {bound:.2%}); {why}, so no order can be measured{off}"))
     return out
+
+
+def monotone(n: Sequence[float], err: Sequence[float]) -> dict:
+    """Does ``|err|`` fall with every step of *n*?  The rungs where it does not, in numbers.
+
+    Parameters
+    ----------
+    n : sequence of float
+        Resolutions, any order (sorted here).
+    err : sequence of float
+        Relative errors against the target at those resolutions.
+
+    Returns
+    -------
+    dict
+        ``monotone`` (bool), ``rises`` (list of ``(n_before, n_after, rise)``: each step where ``|err|``
+        grew, *rise* in points of relative error), ``statement`` (one clause: "falls monotonically
+        from N = 8 to 64" or where it rises).
+
+    Examples
+    --------
+    >>> monotone([8, 16, 32], [-0.03, -0.01, -0.004])["statement"]
+    'falls monotonically from N = 8 to 32 (|error| 3.00% -> 0.40%)'
+    >>> monotone([8, 16, 32], [-0.03, -0.01, -0.012])["rises"]
+    [(16.0, 32.0, 0.002)]
+    """
+    pairs = sorted((float(a), float(b)) for a, b in zip(n, err) if math.isfinite(a) and math.isfinite(b))
+    if len(pairs) < 2:
+        return {"monotone": False, "rises": [], "statement": f"is on {len(pairs)} rung(s): no trend to judge"}
+    rises = [(a[0], b[0], round(abs(b[1]) - abs(a[1]), 12)) for a, b in zip(pairs, pairs[1:]) if abs(b[1]) >= abs(a[1])]
+    span = f"from N = {pairs[0][0]:g} to {pairs[-1][0]:g} (|error| {abs(pairs[0][1]):.2%} -> {abs(pairs[-1][1]):.2%})"
+    if not rises:
+        return {"monotone": True, "rises": [], "statement": f"falls monotonically {span}"}
+    where = ", ".join(f"N = {a:g} -> {b:g} by {r:.2%}" for a, b, r in rises)
+    return {"monotone": False, "rises": rises, "statement": f"does not fall at every rung {span}: it rises at {where}"}

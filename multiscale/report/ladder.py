@@ -17,7 +17,9 @@ VISC_COLUMNS = (("resolution", "N across gap", "d"), ("n_particles", "particles"
                 ("particle_steps", "particle-steps", ".3g"), ("wall_time", "wall time (s)", ".1f"),
                 ("nu_half", "ν̂ half (m²/s)", ".4g"), ("nu_fit", "ν̂ fit (m²/s)", ".4g"),
                 ("err_half", "err half", ".2%"), ("err_fit", "err fit", ".2%"),
-                ("err_fit_target", "fit vs target", ".2%"), ("profile_rms", "profile RMS", ".3g"),
+                ("err_half_target", "half vs target", ".2%"), ("err_fit_target", "fit vs target", ".2%"),
+                ("err_stress_target", "stress vs target", ".2%"),
+                ("lag_time", "fit lag (s)", ".3g"), ("profile_rms", "profile RMS", ".3g"),
                 ("status", "status", "s"))
 
 
@@ -95,6 +97,11 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
                      "particle_steps": float(t["n_particles"][i] * t["n_steps"][i]),
                      "nu_half": float(t["nu_half"][i]), "nu_fit": float(t["nu_fit"][i]),
                      "nu_fit_stderr": float(t["nu_fit_stderr"][i]), "profile_rms": float(t["profile_rms"][i]),
+                     # rungs run before the half-time had an error bar read nan (the fit below then weighs by scatter)
+                     "nu_half_stderr": float(t["nu_half_stderr"][i]) if "nu_half_stderr" in t else math.nan,
+                     "lag_time": float(t["lag_time"][i]),
+                     # the second route (steady wall stress): no start delay and no transient at all
+                     **{k: float(t[k][i]) if k in t else math.nan for k in ("nu_stress", "nu_stress_stderr")},
                      # the framework's encoded parameters that the table holds (q1 and c0 for sph)
                      **{k: float(t[k][i]) for k in ("q1", "c0") if k in t}, "dt": float(t["dt"][i]),
                      "converged": bool(t["converged"][i]), "status": str(t["status"][i]),
@@ -106,15 +113,28 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
         r["err_half"] = r["nu_half"] / ref["nu_half"]["value"] - 1.0
         r["err_fit"] = r["nu_fit"] / ref["nu_fit"]["value"] - 1.0
         r["err_fit_target"] = r["nu_fit"] / nu - 1.0
-    from multiscale.report.convergence import discretisation
+        r["err_half_target"] = r["nu_half"] / nu - 1.0
+        r["err_stress_target"] = r["nu_stress"] / nu - 1.0
+    from multiscale.report.convergence import discretisation, monotone
 
-    conv = discretisation([r["resolution"] for r in done], [r["nu_fit"] for r in done],
-                          [r["nu_fit_stderr"] for r in done], target=nu, unit=vu)
+    ns = [r["resolution"] for r in done]
+    conv = discretisation(ns, [r["nu_fit"] for r in done], [r["nu_fit_stderr"] for r in done], target=nu, unit=vu)
+    # the seed report's own estimator (§3.2: nu from t_1/2): no fitted start delay, so the same functional of
+    # every rung; the fit's delay is weakly identified (below one frame interval) and moves nu_fit between rungs
+    conv_half = discretisation(ns, [r["nu_half"] for r in done], [r["nu_half_stderr"] for r in done],
+                               target=nu, unit=vu)
+    stressed = [r for r in done if math.isfinite(r["nu_stress"])]
+    conv_stress = discretisation([r["resolution"] for r in stressed], [r["nu_stress"] for r in stressed],
+                                 [r["nu_stress_stderr"] for r in stressed], target=nu, unit=vu)
+    mono = {k: monotone(ns, [r[f"err_{k}_target"] for r in done]) for k in ("fit", "half", "stress")}
     best = {"fit": cheapest(done, "err_fit"), "half": cheapest(done, "err_half"),
-            "fit_vs_target": cheapest(done, "err_fit_target")}
+            "fit_vs_target": cheapest(done, "err_fit_target"), "half_vs_target": cheapest(done, "err_half_target"),
+            "stress_vs_target": cheapest(done, "err_stress_target")}
     keys = ["resolution", "n_particles", "n_steps", "particle_steps", "wall_time", "dt",
-            *(k for k in ("q1", "c0") if k in t), "nu_half",
-            "nu_fit", "nu_fit_stderr", "err_half", "err_fit", "err_fit_target", "profile_rms", "converged",
+            *(k for k in ("q1", "c0") if k in t), "nu_half", "nu_half_stderr",
+            "nu_fit", "nu_fit_stderr", "lag_time", "nu_stress", "nu_stress_stderr", "err_half", "err_fit",
+            "err_half_target", "err_fit_target", "err_stress_target",
+            "profile_rms", "converged",
             "status", "reason"]
     csvp = write_csv(out / "viscometer_report.csv", rows, keys)
     dim = f", {cell['dimension']}D" if cell else ""
@@ -128,14 +148,19 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
           "viscosity asked for (includes the viscosity-model error).", "",
           markdown_table(rows, VISC_COLUMNS), "",
           f"Convergence of ν̂ fit over every rung (weighted fits of ν = ν∞ + A N^-p, "
-          f"`multiscale.report.convergence`): {conv['statement']}.", "", "Cheapest resolution meeting each tolerance (and every finer rung too):",
+          f"`multiscale.report.convergence`): {conv['statement']}. Its error against the target {mono['fit']['statement']}.",
+          "", f"Convergence of ν̂ half (the report's own estimator, ν = Fo½ d²/t½, no fitted start delay): "
+          f"{conv_half['statement']}. Its error against the target {mono['half']['statement']}.", "",
+          f"Convergence of ν̂ stress (the steady wall stress over ρ U0/d, the second route): "
+          f"{conv_stress['statement']}. Its error against the target {mono['stress']['statement']}.", "",
+          "Cheapest resolution meeting each tolerance (and every finer rung too):",
           "", f"| tolerance | ν̂ fit vs {_refname(ref['nu_fit'])} | ν̂ half vs {_refname(ref['nu_half'])} | "
-          "ν̂ fit vs target |", "|---:|---:|---:|---:|"]
+          "ν̂ fit vs target | ν̂ half vs target | ν̂ stress vs target |", "|---:|---:|---:|---:|---:|---:|"]
     for thr in (f"{x:.0%}" for x in THRESHOLDS):
         cells = []
-        for k in ("fit", "half", "fit_vs_target"):
+        for k in ("fit", "half", "fit_vs_target", "half_vs_target", "stress_vs_target"):
             b = best[k][thr]
-            is_ref = b is not None and k != "fit_vs_target" and ref["nu_" + k]["method"] == "finest" \
+            is_ref = b is not None and k in ("fit", "half") and ref["nu_" + k]["method"] == "finest" \
                 and b["resolution"] == done[-1]["resolution"]
             cells.append("not met" if b is None else
                          f"N = {b['resolution']} ({b['wall_time']:.1f} s)" + (" = the reference itself" if is_ref else ""))
@@ -147,7 +172,9 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
 
     mdp = write_text_atomic(out / "viscometer_report.md", "\n".join(md) + "\n")
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png", vu)
-    return {"framework": fw.name, **cell, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "cheapest": best, "target": nu,
+    return {"framework": fw.name, **cell, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "convergence_half": conv_half,
+            "convergence_stress": conv_stress, "monotone": mono,
+            "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
 
 

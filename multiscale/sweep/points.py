@@ -39,7 +39,7 @@ RESULT_COLUMNS = ("nu_target", "nu_predicted", "nu_half", "t_half", "nu_fit", "n
                   "profile_rms", "slip_top", "slip_bottom", "reynolds", "mach", "eq8_ratio", "n_particles",
                   "n_steps", "dt", "predicted_wall_time", "wall_time")
 #: result columns a framework's cell may add (suspensions, salting); in the table only when some point has them
-OPTIONAL_COLUMNS = ("nu_stress", "nu_effective", "nu_effective_err", "nu_effective_fit", "relative_viscosity",
+OPTIONAL_COLUMNS = ("nu_half_stderr", "nu_stress", "nu_stress_stderr", "nu_effective", "nu_effective_err", "nu_effective_fit", "relative_viscosity",
                     "relative_viscosity_err", "relative_viscosity_fit", "solid_fraction", "salt_fraction")
 FAILED = ("refused", "unstable", "failed")
 STATUSES = ("done",) + FAILED

@@ -47,6 +47,7 @@ class Estimate:
     rho: np.ndarray
     nu_half: float = float("nan")
     t_half: float = float("nan")
+    nu_half_stderr: float = float("nan")
     nu_fit: float = float("nan")
     nu_fit_stderr: float = float("nan")
     lag_time: float = float("nan")
@@ -127,6 +128,27 @@ def nu_from_stress(stress: list[tuple], setup: Setup, nu_fit: float) -> dict:
     return {"nu_stress": float(np.mean(nu)), "nu_stress_stderr": err, "stress_route": spec.what}
 
 
+def _half_time_stderr(t: np.ndarray, u_star: np.ndarray, t_half: float, window: float = 0.25) -> float:
+    """Standard error (s) of the half-time: the mid-plane velocity's scatter over its slope at :math:`t_{1/2}`.
+
+    A cubic in *t* is fitted to the frames within ``window`` :math:`t_{1/2}` of the crossing; its residual
+    RMS :math:`s_u` (in U0) over the fitted slope :math:`|\dot u^*(t_{1/2})|` is the time error of a crossing
+    read from the recorded frames, :math:`\sigma_{t} = s_u/|\dot u^*|`, so
+    :math:`\sigma_\nu/\nu = \sigma_t/t_{1/2}`.  It matches the spread of :math:`\hat\nu_{1/2}` over noise
+    realisations at 0.2 % of U0 and overstates it at 1 % (x1.6: the first crossing of a noisy curve is biased
+    early and scatters less; tests/test_couette.py).  NaN with fewer than 8 frames in the window.
+    """
+    near = np.abs(t - t_half) <= window * t_half
+    if near.sum() < 8:
+        return float("nan")
+    x = (t[near] - t_half) / t_half
+    c = np.polyfit(x, u_star[near], 3)
+    r = u_star[near] - np.polyval(c, x)
+    s_u = float(np.sqrt(np.sum(r ** 2) / (near.sum() - 4)))
+    slope = abs(float(c[2])) / t_half   # du*/dt at the crossing (1/s)
+    return s_u / slope if slope > 0 else float("nan")
+
+
 def estimate(frames: list[Frames], setup: Setup, *, tolerance: float | None = None,
              status: str = "completed") -> Estimate:
     """Viscosity estimators of the start-ups in *frames* held against ``setup.solution``.
@@ -181,6 +203,7 @@ def estimate(frames: list[Frames], setup: Setup, *, tolerance: float | None = No
         u_mid = 0.5 * (u_mid - np.array([np.interp(1.0 - sol.half_point, y_star, row) for row in u]))
     try:
         out.nu_half, out.t_half = couette.nu_from_half_time(t, u_mid, st.gap, st.wall_speed, solution=sol)
+        out.nu_half_stderr = out.nu_half * _half_time_stderr(t, u_mid / st.wall_speed, out.t_half) / out.t_half
     except ParameterError as exc:
         out.notes.append(f"half-time estimator: {exc}")
     try:

@@ -425,6 +425,7 @@ class Viscometer:
             mapping=dict(enc.mapping), units=units,
             nu_si=fw.nu_si(enc, est.nu_fit) if math.isfinite(est.nu_fit) else None,
             extra={"seeds": list(st.seeds[:max(1, len(frames))]), "time_unit": st.time_unit,
+                   "nu_half_stderr": est.nu_half_stderr,
                    "length_unit": st.length_unit, "preset": st.info.get("preset"), "cell": dict(st.info)})
 
     def _judge(self, result: ViscometerResult) -> None:
