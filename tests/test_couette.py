@@ -488,3 +488,18 @@ def test_half_time_stderr_matches_the_spread_over_noise_realisations():
     th = c.FO_HALF * TAU
     assert 0 < _half_time_stderr(t, exact, th) / th < 1e-5
     assert np.isnan(_half_time_stderr(t[:40], exact[:40], th))    # too few frames near the crossing
+
+
+@pytest.mark.parametrize("n", [5, 6, 7, 11])
+def test_mid_plane_between_rows_does_not_bias_the_half_time(n):
+    """An odd number of spacings puts y* = 1/2 between two rows: a straight line between them biased nu_half
+    by +5.7 % at N = 5 (+1.1 % at 11) on exact profiles; the viscometer's spline reads it within 0.02 %."""
+    from multiscale.viscometer.estimate import _at
+
+    y = np.linspace(0.0, 1.0, n + 1)
+    t = np.linspace(0.0, 0.6, 600)
+    u = c.velocity(t[:, None], y[None, :])
+    nu, _ = c.nu_from_half_time(t, _at(y, u, 0.5), 1.0, 1.0)
+    assert abs(nu - 1) < 2e-4, nu
+    linear, _ = c.nu_from_half_time(t, np.array([np.interp(0.5, y, r) for r in u]), 1.0, 1.0)
+    assert (linear - 1 > 0.01) is (n % 2 == 1)          # the bias the spline removes, on odd N only

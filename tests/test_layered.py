@@ -108,7 +108,10 @@ def test_sph_layer_q1_is_the_model_corrected_by_the_measured_precompression_fact
         # the q1 that the calibrated model gives for nu / f(s), at the layer's own c0 and h
         assert sph["q1"] == pytest.approx(vm.invert_q1(model, nu / precompression_factor(s), sph["c0"], 5e-5),
                                           rel=1e-12)
-        assert sph["q1"] * sph["precompression_factor"] == pytest.approx(sph["q1_model"], rel=1e-12)
+        # q1_model is the model's q1 for nu itself: f(s) times q1 for a linear model; the local 2D surface
+        # bends with s = q1 h/d, so the two differ by the surface's slope over that step (here ~0.1 %)
+        assert sph["q1_model"] == pytest.approx(vm.invert_q1(model, nu, sph["c0"], 5e-5), rel=1e-12)
+        assert sph["q1"] * sph["precompression_factor"] == pytest.approx(sph["q1_model"], rel=0.01)
     # an independent measurement: the uncorrected water layer alone in the SPH cell read 1.089 x the model
     # (c0 0.0622, q1 1.616, s 0.05, E 1e6, U0 6.22e-3; docs/coupling.md), the ladder predicts f(0.05)
     assert precompression_factor(0.05) == pytest.approx(1.089, rel=0.03)

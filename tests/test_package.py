@@ -144,8 +144,13 @@ def test_with_params_re_predicts_viscosity():
     base = ms.generic(params={"density": 1000, "c0": 0.2, "q1": 10, "spacing": 5e-5}, framework="sph")
     five = base.with_params(q1=50)
     assert five.params["q1"] == 50 and five.params["c0"] == 0.2
-    # nu = C q1 c0 h: five times q1, five times the prediction (the planner's viscous limit follows)
-    assert five.nu_predicted == pytest.approx(5 * base.nu_predicted, rel=1e-12)
+    # the prediction is the calibrated model's at the new q1 (the planner's viscous limit follows): about five
+    # times, the local 2D surface adding its slope in s = q1 h/d
+    from multiscale import viscosity_model as vm
+    from multiscale.frameworks.sph import viscosity_model
+
+    assert five.nu_predicted == pytest.approx(vm.predict(viscosity_model(2), 50, 0.2, 5e-5), rel=1e-12)
+    assert five.nu_predicted / base.nu_predicted == pytest.approx(5, rel=0.05)
 
 
 def test_every_subpackage_and_data_file_is_installed():

@@ -208,11 +208,15 @@ def test_unstable_run_is_stopped_with_exit_3_and_a_partial_file(tmp_path, capsys
 
 
 def test_watchdog_catches_a_slow_blow_up_before_lammps_loses_atoms(tmp_path):
-    """dt 1.5x the planner's: the watchdog fires (criterion named) well before LAMMPS' lost-atoms error."""
+    """dt 1.5x the planner's: the watchdog fires (criterion named) well before LAMMPS' lost-atoms error.
+
+    A slow blow-up needs the viscous limit alone exceeded: with E = 1e9 Pa walls the Hertz limit (9.7 us) is
+    far above 1.5 x the viscous one (4.5 us); at the 2D default 1e10 Pa (Hertz 4.5 us) the contacts blow up
+    within 350 steps as well, too fast for any poll."""
     from multiscale import engine
 
-    dt0 = Viscometer(_enc()).setup.plan.dt
-    visc = Viscometer(_enc(), dt=1.5 * dt0, workdir=tmp_path / "w")
+    dt0 = Viscometer(_enc(), contact_stiffness=1e9).setup.plan.dt
+    visc = Viscometer(_enc(), dt=1.5 * dt0, contact_stiffness=1e9, workdir=tmp_path / "w")
     with pytest.raises(InstabilityError) as info:
         visc.run(out=tmp_path / "out", plot=False)
     stopped = info.value

@@ -103,7 +103,10 @@ def test_unreachable_target_exits_2_naming_the_bound(tmp_path):
     assert proc.returncode == 2
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "out of reach" in err
-    assert "q1 at its bound 50" in err and "c0" in err and "resolution" in err
+    from multiscale.frameworks.sph import viscosity_model
+
+    q1_max = viscosity_model(2)["valid"]["q1"][1]      # the calibrated range's upper end
+    assert f"q1 at its bound {q1_max:g}" in err and "c0" in err and "resolution" in err
     assert not (tmp_path / "v").exists()      # refused before any run
 
 

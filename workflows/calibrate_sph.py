@@ -144,8 +144,11 @@ def main(argv=None) -> int:
     if args.dimension == 3:
         return main_3d(args, out)
     points = sweep.control_variables("sph")
-    meta = {"framework": "sph", "design": "control-variables", "varied": list(sweep.DESIGN_PARAMS["sph"]),
-            "reference": {k: sweep.REFERENCE["sph"][k] for k in sweep.DESIGN_PARAMS["sph"]}, "preset": "quick"}
+    from multiscale import registry
+
+    spec = registry.get("sph").sweep   # the framework owns its design axes and reference point
+    meta = {"framework": "sph", "design": "control-variables", "varied": list(spec.design_axes),
+            "reference": {k: spec.reference[k] for k in spec.design_axes}, "preset": "quick"}
     summary = sweep.execute(points, out, workers=args.workers, resume=True, max_wall_time=args.max_wall_time,
                             meta=meta, log=lambda s: print(s, file=sys.stderr, flush=True))
     print(f"sweep: {summary.n_points} points, {summary.done} run now, {summary.skipped} reused, "
@@ -157,7 +160,9 @@ def main(argv=None) -> int:
     entry, dropped = trim(rows, args.tolerance, args.estimator, args.force)
     entry["source"] = (f"multiscale sweep --design control-variables (quick cell, {entry['residuals']['n_points']} "
                        f"points, {args.estimator}); workflows/calibrate_sph.py")
-    entry["q1_centre"] = math.sqrt(entry["valid"]["q1"][0] * entry["valid"]["q1"][1])
+    # the encoding's default q1: the design's reference point (the cell the control variables are built
+    # around), not the middle of whatever range the trimmed fit happens to keep
+    entry["q1_centre"] = float(spec.reference["q1"])
     entry["dropped"] = dropped
     entry["invariance_checks"] = [{**{k: r[k] for k in ("hash", "axis", "level", "gap", "wall_speed", "nu",
                                                          "reynolds", "mach", "converged")},

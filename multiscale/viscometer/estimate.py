@@ -128,6 +128,20 @@ def nu_from_stress(stress: list[tuple], setup: Setup, nu_fit: float) -> dict:
     return {"nu_stress": float(np.mean(nu)), "nu_stress_stderr": err, "stress_route": spec.what}
 
 
+def _at(y_star: np.ndarray, u: np.ndarray, y: float) -> np.ndarray:
+    """Every frame's velocity at *y* (fraction of the gap): a cubic spline through the rows.
+
+    An odd number of spacings puts the mid-plane between two rows; a straight line between them reads the
+    curved start-up profile high at the half-time and biased nu_half by +5.7 % at N = 5, +1.1 % at N = 11
+    (exact profiles); the spline's error is below 0.02 % (tests/test_couette.py).  Linear below 4 rows.
+    """
+    if len(y_star) < 4:
+        return np.array([np.interp(y, y_star, row) for row in u])
+    from scipy.interpolate import CubicSpline
+
+    return np.asarray(CubicSpline(y_star, u, axis=1)(y), float)
+
+
 def _half_time_stderr(t: np.ndarray, u_star: np.ndarray, t_half: float, window: float = 0.25) -> float:
     """Standard error (s) of the half-time: the mid-plane velocity's scatter over its slope at :math:`t_{1/2}`.
 
@@ -197,10 +211,10 @@ def estimate(frames: list[Frames], setup: Setup, *, tolerance: float | None = No
             except Exception:
                 out.nu_replicas.append(nan)
     sol = st.solution
-    u_mid = np.array([np.interp(sol.half_point, y_star, row) for row in u])
+    u_mid = _at(y_star, u, sol.half_point)
     if sol.odd_about_centre:
         # average the mirror point too: half the noise of one point
-        u_mid = 0.5 * (u_mid - np.array([np.interp(1.0 - sol.half_point, y_star, row) for row in u]))
+        u_mid = 0.5 * (u_mid - _at(y_star, u, 1.0 - sol.half_point))
     try:
         out.nu_half, out.t_half = couette.nu_from_half_time(t, u_mid, st.gap, st.wall_speed, solution=sol)
         out.nu_half_stderr = out.nu_half * _half_time_stderr(t, u_mid / st.wall_speed, out.t_half) / out.t_half
