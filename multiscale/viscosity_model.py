@@ -85,7 +85,8 @@ def _local_factor(model: Mapping, q1: float, c0: float, spacing: float, gap: flo
     x, z = _local_coords(loc, q1, c0, spacing, gap)
     x = min(max(x, loc["x_range"][0]), loc["x_range"][1])   # held at the calibrated edge
     z = min(max(z, loc["z_range"][0]), loc["z_range"][1])
-    return math.exp(g[0] + g[1] * x + g[2] * x * x + g[3] * z + g[4] * z * z)
+    # C is G at the surface's centre (exp g0 as fitted); scaling C scales the surface (a plugin's rescaled model)
+    return float(model.get("C", math.exp(g[0]))) * math.exp(g[1] * x + g[2] * x * x + g[3] * z + g[4] * z * z)
 
 
 def _is_local(model: Mapping) -> bool:

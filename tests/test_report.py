@@ -183,6 +183,25 @@ def test_3d_ladder_error_against_the_target_falls_monotonically(tmp_path):
     assert abs(err[-1]) < 0.01, err                                       # the 1 % rung exists by N = 12
 
 
+@pytest.mark.slow
+def test_2d_ladder_half_time_error_falls_monotonically_and_the_wall_does_not_ring(tmp_path):
+    """Issue 12 item 3 in 2D on the coarse half of the default ladder (N = 8-24, ~20 s).  With E = 1e9 Pa
+    walls the first fluid row rang (~0.2 ms) and the profile fit's start delay took 15-28 us, non-monotone
+    in N; at the 2D default 1e10 Pa it stays below 10 us.  The half-time estimator (the seed report's) reads
+    -1.15, -0.75, -0.54, -0.31 % against the target on the full run of this ladder (docs/viscometer.md):
+    the steps (0.2-0.4 points) are 5-10x the rungs' stated errors."""
+    res = report.viscometer_report(tmp_path, fluid="oil", resolutions=(8, 12, 16, 24), workers=1, log=None)
+    rows = sorted(res["rows"], key=lambda r: r["resolution"])
+    assert all(r["status"] == "done" for r in rows), rows
+    assert all(abs(r["lag_time"]) < 1e-5 for r in rows), [r["lag_time"] for r in rows]
+    err = [r["err_half_target"] for r in rows]
+    assert all(e < 0 for e in err), err                                   # approached from below
+    assert res["monotone"]["half"]["monotone"], res["monotone"]["half"]["statement"]
+    assert abs(err[1]) < 0.01 and abs(err[-1]) < 0.005, err              # the 1 % rung by N = 12
+    conv = res["convergence_half"]
+    assert conv["converging"] and 0.3 < conv["order"] < 3, conv["statement"]
+
+
 @pytest.mark.skipif(not HAVE_MIXTURE, reason="data/martini_mixture.gro/.xtc not shipped yet")
 def test_kbi_report_on_the_shipped_mixture(tmp_path):
     res = report.kbi_report(tmp_path, frames=(2, 4), log=None, nbins=60)

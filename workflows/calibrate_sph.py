@@ -23,7 +23,7 @@ resumable from ``OUT/points3d.json``), fitted and written the same way.
 
 Usage::
 
-    python workflows/calibrate_sph.py --out out/calibrate_sph --workers 2
+    python workflows/calibrate_sph.py --out out/calibrate_sph --workers 2 --force local   # the shipped 2D model
     python workflows/calibrate_sph.py --out out/calibrate_sph --check 7e-6,2.5e-5,6e-5
     python workflows/calibrate_sph.py --dimension 3 --out out/calibrate_sph3d --check 1.2e-5,3e-5,5e-5
 
@@ -170,7 +170,7 @@ def main(argv=None) -> int:
                                   for r in inv]
     entry["relation"] = (f"calibrated ({entry['form']}, {entry['residuals']['n_points']} viscometer points, "
                          f"{args.estimator}, RMS residual {entry['residuals']['rms']:.1%}): " + vm.describe(entry))
-    lines = [f"# SPH viscosity model calibration", "", entry["relation"], "",
+    lines = ["# SPH viscosity model calibration", "", entry["relation"], "",
              f"linear C = {entry['alternatives']['linear']['C']:.5g} (RMS residual "
              f"{entry['alternatives']['linear']['rms_relative_residual']:.2%})"]
     if "power" in entry["alternatives"]:
