@@ -89,6 +89,22 @@ def _local_factor(model: Mapping, q1: float, c0: float, spacing: float, gap: flo
     return float(model.get("C", math.exp(g[0]))) * math.exp(g[1] * x + g[2] * x * x + g[3] * z + g[4] * z * z)
 
 
+def global_form(model: Mapping) -> Mapping:
+    """The model's global (linear) fit when *model* is a local surface that carries one, else *model*.
+
+    A local surface is held at its edge outside its calibrated box; a scene that works far outside it (the
+    layered cell's SPH layer: q1 ~ 1.5, s ~ 0.07, below the 2D box) extrapolates better with the global fit
+    of the same points: that water layer alone in the SPH cell read nu_fit 0.980 x with the linear fit and
+    0.940 x with the held surface (docs/coupling.md)."""
+    if not _is_local(model):
+        return model
+    lin = (model.get("alternatives") or {}).get("linear")
+    if not lin:
+        return model
+    return {**{k: v for k, v in model.items() if k not in ("local", "form")}, "C": lin["C"],
+            "exponents": dict(lin.get("exponents") or {k: 1.0 for k in MODEL_KEYS}), "form": "linear"}
+
+
 def _is_local(model: Mapping) -> bool:
     return model.get("form") == "local" and "local" in model
 

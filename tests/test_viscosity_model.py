@@ -92,3 +92,19 @@ def test_the_shipped_model_is_the_fit_of_its_own_points(dimension):
                                                                                                rel=1e-9)
     assert entry["residuals"]["rms"] == pytest.approx(
         float(np.sqrt(np.mean([p["relative_residual"] ** 2 for p in entry["points"]]))), rel=1e-9)
+
+
+def test_global_form_is_the_linear_fit_of_a_local_surface():
+    """A local surface is held at its edge outside its box; global_form gives the linear fit of the same points
+    (what the layered SPH layer, far below the 2D box, encodes with); a linear model passes through."""
+    from multiscale.frameworks.sph import viscosity_model
+
+    local = viscosity_model(2)
+    assert local["form"] == "local"
+    g = vm.global_form(local)
+    assert g["form"] == "linear" and "local" not in g
+    C = local["alternatives"]["linear"]["C"]
+    assert vm.predict(g, 1.5, 0.0622, 5e-5) == pytest.approx(C * 1.5 * 0.0622 * 5e-5, rel=1e-12)
+    # inside the box the two agree to the linear fit's residual; far below it they part
+    assert vm.predict(g, 10, 0.2, 5e-5) / vm.predict(local, 10, 0.2, 5e-5) == pytest.approx(1, abs=0.03)
+    assert vm.global_form(g) is g

@@ -95,7 +95,7 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     P = float(cell.pressure)
     B = P / ((1.0 + s) ** TAIT_EXPONENT - 1.0)
     c0 = math.sqrt(TAIT_EXPONENT * B / rho)
-    model = viscosity_model(2)
+    model = _vm.global_form(viscosity_model(2))   # the layer lies below the local surface's calibrated box
     notes = []
     if route == "newtonian":
         q1 = q1_model = STABILISER_Q1
