@@ -94,8 +94,8 @@ def global_form(model: Mapping) -> Mapping:
 
     A local surface is held at its edge outside its calibrated box; a scene that works far outside it (the
     layered cell's SPH layer: q1 ~ 1.5, s ~ 0.07, below the 2D box) extrapolates better with the global fit
-    of the same points: that water layer alone in the SPH cell read nu_fit 0.980 x with the linear fit and
-    0.940 x with the held surface (docs/coupling.md)."""
+    of the same points: that water layer alone in the SPH cell read nu_fit 0.940 x with the held surface, and
+    within its test's 3 % with the linear fit (0.980 x at the earlier C = 0.1777; docs/coupling.md)."""
     if not _is_local(model):
         return model
     lin = (model.get("alternatives") or {}).get("linear")

@@ -143,7 +143,7 @@ def _at(y_star: np.ndarray, u: np.ndarray, y: float) -> np.ndarray:
 
 
 def _half_time_stderr(t: np.ndarray, u_star: np.ndarray, t_half: float, window: float = 0.25) -> float:
-    """Standard error (s) of the half-time: the mid-plane velocity's scatter over its slope at :math:`t_{1/2}`.
+    r"""Standard error (s) of the half-time: the mid-plane velocity's scatter over its slope at :math:`t_{1/2}`.
 
     A cubic in *t* is fitted to the frames within ``window`` :math:`t_{1/2}` of the crossing; its residual
     RMS :math:`s_u` (in U0) over the fitted slope :math:`|\dot u^*(t_{1/2})|` is the time error of a crossing
