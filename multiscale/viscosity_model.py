@@ -92,10 +92,13 @@ def _local_factor(model: Mapping, q1: float, c0: float, spacing: float, gap: flo
 def global_form(model: Mapping) -> Mapping:
     """The model's global (linear) fit when *model* is a local surface that carries one, else *model*.
 
-    A local surface is held at its edge outside its calibrated box; a scene that works far outside it (the
-    layered cell's SPH layer: q1 ~ 1.5, s ~ 0.07, below the 2D box) extrapolates better with the global fit
-    of the same points: that water layer alone in the SPH cell read nu_fit 0.940 x with the held surface, and
-    within its test's 3 % with the linear fit (0.980 x at the earlier C = 0.1777; docs/coupling.md)."""
+    For a caller whose own corrections were measured against the linear model: the layered cell's SPH layer
+    (q1 ~ 1.5, s ~ 0.07, just below the 2D box) applies a precompression correction measured as nu_fit over
+    the linear model's nu.  With the local surface as its base (held at its edge, G = 0.1853 there, which
+    follows the calibration's rise toward small s: 0.182 at s = 0.1) that water layer alone read nu_fit
+    0.940 x; with the linear fit it is within its test's 3 % (0.980 x at the earlier C = 0.1777;
+    docs/coupling.md).  The held edge stays right for the calibration cell itself: no extrapolation of the
+    surface (held, tangent, quadratic: G = 0.1853, 0.1884, 0.1886) gives the layer's 0.1766."""
     if not _is_local(model):
         return model
     lin = (model.get("alternatives") or {}).get("linear")

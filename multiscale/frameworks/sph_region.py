@@ -95,7 +95,10 @@ def build_region(enc, cell, *, precompression=None, mach=None, contact_stiffness
     P = float(cell.pressure)
     B = P / ((1.0 + s) ** TAIT_EXPONENT - 1.0)
     c0 = math.sqrt(TAIT_EXPONENT * B / rho)
-    model = _vm.global_form(viscosity_model(2))   # the layer lies below the local surface's calibrated box
+    # the linear fit, not the local surface: PRECOMPRESSION_LADDER is nu_fit over the *linear* model's nu, so the
+    # correction and its base must be the same model (the held surface, G = 0.1853 at the layer's s = 0.073,
+    # agrees with the calibration's own trend there -- G = 0.182 at s = 0.1 -- but not with this ladder's base)
+    model = _vm.global_form(viscosity_model(2))
     notes = []
     if route == "newtonian":
         q1 = q1_model = STABILISER_Q1

@@ -11,7 +11,19 @@ import numpy as np
 from multiscale.errors import ParameterError
 from multiscale.report.tables import THRESHOLDS, cheapest, markdown_table, richardson, write_csv
 
-__all__ = ["viscometer_report", "VISC_COLUMNS"]
+__all__ = ["viscometer_report", "VISC_COLUMNS", "ROUTES"]
+
+#: the three routes to nu that every rung measures, judged side by side:
+#: (route, value column, stderr column, label, what it is)
+ROUTES = (("fit", "nu_fit", "nu_fit_stderr", "ν̂ fit", "ν̂ fit (the whole transient profile, with a fitted start delay)"),
+          # the seed report's own estimator (§3.2: nu from t_1/2): no fitted start delay, so the same functional
+          # of every rung; the fit's delay is weakly identified (below one frame interval) and moves nu_fit
+          ("half", "nu_half", "nu_half_stderr", "ν̂ half", "ν̂ half (the report's own estimator, ν = Fo½ d²/t½, "
+                                                          "no fitted start delay)"),
+          ("stress", "nu_stress", "nu_stress_stderr", "ν̂ stress", "ν̂ stress (the steady wall stress over ρ U0/d, "
+                                                                  "the second route: no transient at all)"))
+#: the result's key of each route's convergence law
+CONVERGENCE_KEYS = {"fit": "convergence", "half": "convergence_half", "stress": "convergence_stress"}
 
 VISC_COLUMNS = (("resolution", "N across gap", "d"), ("n_particles", "particles", "d"), ("n_steps", "steps", "d"),
                 ("particle_steps", "particle-steps", ".3g"), ("wall_time", "wall time (s)", ".1f"),
@@ -109,27 +121,21 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
     rows.sort(key=lambda r: r["resolution"])
     done = [r for r in rows if r["status"] == "done"]
     ref = {k: richardson([r["resolution"] for r in done], [r[k] for r in done]) for k in ("nu_half", "nu_fit")}
+    from multiscale.report.convergence import discretisation, monotone
+
     for r in rows:
         r["err_half"] = r["nu_half"] / ref["nu_half"]["value"] - 1.0
         r["err_fit"] = r["nu_fit"] / ref["nu_fit"]["value"] - 1.0
-        r["err_fit_target"] = r["nu_fit"] / nu - 1.0
-        r["err_half_target"] = r["nu_half"] / nu - 1.0
-        r["err_stress_target"] = r["nu_stress"] / nu - 1.0
-    from multiscale.report.convergence import discretisation, monotone
-
-    ns = [r["resolution"] for r in done]
-    conv = discretisation(ns, [r["nu_fit"] for r in done], [r["nu_fit_stderr"] for r in done], target=nu, unit=vu)
-    # the seed report's own estimator (§3.2: nu from t_1/2): no fitted start delay, so the same functional of
-    # every rung; the fit's delay is weakly identified (below one frame interval) and moves nu_fit between rungs
-    conv_half = discretisation(ns, [r["nu_half"] for r in done], [r["nu_half_stderr"] for r in done],
-                               target=nu, unit=vu)
-    stressed = [r for r in done if math.isfinite(r["nu_stress"])]
-    conv_stress = discretisation([r["resolution"] for r in stressed], [r["nu_stress"] for r in stressed],
-                                 [r["nu_stress_stderr"] for r in stressed], target=nu, unit=vu)
-    mono = {k: monotone(ns, [r[f"err_{k}_target"] for r in done]) for k in ("fit", "half", "stress")}
+        for route, value, *_ in ROUTES:
+            r[f"err_{route}_target"] = r[value] / nu - 1.0
+    conv, mono = {}, {}
+    for route, value, stderr, *_ in ROUTES:   # each route's law over the rungs that measured it
+        have = [r for r in done if math.isfinite(r[value])]
+        ns = [r["resolution"] for r in have]
+        conv[route] = discretisation(ns, [r[value] for r in have], [r[stderr] for r in have], target=nu, unit=vu)
+        mono[route] = monotone(ns, [r[f"err_{route}_target"] for r in have])
     best = {"fit": cheapest(done, "err_fit"), "half": cheapest(done, "err_half"),
-            "fit_vs_target": cheapest(done, "err_fit_target"), "half_vs_target": cheapest(done, "err_half_target"),
-            "stress_vs_target": cheapest(done, "err_stress_target")}
+            **{f"{route}_vs_target": cheapest(done, f"err_{route}_target") for route, *_ in ROUTES}}
     keys = ["resolution", "n_particles", "n_steps", "particle_steps", "wall_time", "dt",
             *(k for k in ("q1", "c0") if k in t), "nu_half", "nu_half_stderr",
             "nu_fit", "nu_fit_stderr", "lag_time", "nu_stress", "nu_stress_stderr", "err_half", "err_fit",
@@ -146,19 +152,18 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
           f"({_order(ref['nu_fit'], len(done))}) and of ν̂ half = {ref['nu_half']['value']:.5g} {vu} "
           f"({ref['nu_half']['method']}, {_order(ref['nu_half'], len(done))}); 'fit vs target' is against the "
           "viscosity asked for (includes the viscosity-model error).", "",
-          markdown_table(rows, VISC_COLUMNS), "",
-          f"Convergence of ν̂ fit over every rung (weighted fits of ν = ν∞ + A N^-p, "
-          f"`multiscale.report.convergence`): {conv['statement']}. Its error against the target {mono['fit']['statement']}.",
-          "", f"Convergence of ν̂ half (the report's own estimator, ν = Fo½ d²/t½, no fitted start delay): "
-          f"{conv_half['statement']}. Its error against the target {mono['half']['statement']}.", "",
-          f"Convergence of ν̂ stress (the steady wall stress over ρ U0/d, the second route): "
-          f"{conv_stress['statement']}. Its error against the target {mono['stress']['statement']}.", "",
-          "Cheapest resolution meeting each tolerance (and every finer rung too):",
-          "", f"| tolerance | ν̂ fit vs {_refname(ref['nu_fit'])} | ν̂ half vs {_refname(ref['nu_half'])} | "
-          "ν̂ fit vs target | ν̂ half vs target | ν̂ stress vs target |", "|---:|---:|---:|---:|---:|---:|"]
+          markdown_table(rows, VISC_COLUMNS), ""]
+    for route, *_, what in ROUTES:
+        md += [f"Convergence of {what} over its rungs (weighted fits of ν = ν∞ + A N^-p, "
+               f"`multiscale.report.convergence`): {conv[route]['statement']}. Its error against the target "
+               f"{mono[route]['statement']}.", ""]
+    columns = [("fit", f"ν̂ fit vs {_refname(ref['nu_fit'])}"), ("half", f"ν̂ half vs {_refname(ref['nu_half'])}"),
+               *((f"{route}_vs_target", f"{label} vs target") for route, _, _, label, _ in ROUTES)]
+    md += ["Cheapest resolution meeting each tolerance (and every finer rung too):", "",
+           "| tolerance | " + " | ".join(c for _, c in columns) + " |", "|---:|" + "---:|" * len(columns)]
     for thr in (f"{x:.0%}" for x in THRESHOLDS):
         cells = []
-        for k in ("fit", "half", "fit_vs_target", "half_vs_target", "stress_vs_target"):
+        for k, _ in columns:
             b = best[k][thr]
             is_ref = b is not None and k in ("fit", "half") and ref["nu_" + k]["method"] == "finest" \
                 and b["resolution"] == done[-1]["resolution"]
@@ -172,8 +177,8 @@ def viscometer_report(out: str | Path, *, fluid: str | None = "oil", density: fl
 
     mdp = write_text_atomic(out / "viscometer_report.md", "\n".join(md) + "\n")
     png = _plot_viscometer(done, ref, nu, out / "viscometer_report.png", vu)
-    return {"framework": fw.name, **cell, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows, "reference": ref, "convergence": conv, "convergence_half": conv_half,
-            "convergence_stress": conv_stress, "monotone": mono,
+    return {"framework": fw.name, **cell, "units": {"nu": vu, "wall_time": "s"}, "held": held, "rows": rows,
+            "reference": ref, **{CONVERGENCE_KEYS[route]: conv[route] for route, *_ in ROUTES}, "monotone": mono,
             "cheapest": best, "target": nu,
             "paths": {"csv": str(csvp), "markdown": str(mdp), "plot": str(png), "table": summary.table}}
 
