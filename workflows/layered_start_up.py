@@ -1,0 +1,146 @@
+"""Reproduce docs/coupling.md's eleventh pass: the same-fluid layered start-up from rest, pooled over many seeds.
+
+Issue 13 item 2 asks one nu fitted to the whole same-fluid profile (``--lower dpd:water --upper sph:water``) to
+lie within 5 % of the target.  One 16-replica reference run has an error of ~11 % (thermal noise of the DPD
+layer), so the answer needs a few hundred start-ups.  This workflow runs them one seed per LAMMPS run, on as
+many worker processes as asked, keeps every start-up's profiles (``OUT/ARM_sSEED.npz``, resumable), and fits
+the mean profile of each arm with the viscometer's own fit (``couette.fit_profiles(lag=True)`` against the
+exact two-layer curves), with a bootstrap over start-ups.
+
+Arms (each is the reference cell, same fluid, one replica per seed, no room: its probe names none):
+
+* ``rest:TAU`` -- the shipped protocol with TAU DPD time units at rest before the start (the preset's 30);
+* ``preshear:P:R`` -- first +U0 for P steady times, then R steady times at rest, then the measured start-up
+  (rheometry's pre-shear and rest; an R&D stage inserted into the scene, not a product option).
+
+Every start-up's shear stage is 0.8 steady times long (the transient; the preset's 2.5 add steady frames that
+hold no information on nu).
+
+Usage::
+
+    python workflows/layered_start_up.py run --arm rest:30 --seeds 10001-10400 --workers 2 --out out/start_up
+    python workflows/layered_start_up.py run --arm preshear:0.9:0.9 --seeds 8001-8050 --workers 2 --out out/start_up
+    python workflows/layered_start_up.py fit --out out/start_up
+
+About 15-20 s per start-up on one core (7,600 steps at rest and 10,500 sheared, 1104 particles).
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+DURATION = 0.8   # steady times of shear per start-up
+
+
+def _viscometer(arm: str, seed: int, workdir: Path):
+    import multiscale.coupling.layered as layered
+    from multiscale.coupling import LayeredViscometer
+    from multiscale.coupling.cli import parse_layer
+    from multiscale.scene import Stage
+    from multiscale.two_layer import TwoLayerCouette
+
+    kind, *args = arm.split(":")
+    if kind == "rest":
+        base = layered.preset
+        layered.preset = lambda name: {**base(name), "equilibration_tau": float(args[0])}
+    v = LayeredViscometer(parse_layer("dpd:water", "--lower"), parse_layer("sph:water", "--upper"),
+                          preset="reference", replicas=1, room_probe=False, duration=DURATION, seed=seed,
+                          workdir=workdir)
+    if kind == "preshear":
+        st = v.setup
+        ex = st.info["exact"]
+        steady = TwoLayerCouette(ex["d1"], ex["d2"], ex["rho1"], ex["nu1"], ex["rho2"], ex["nu2"], ex["U0"]).steady_time
+        n_p, n_r = (100 * int(round(float(a) * steady / st.plan.dt / 100)) for a in args)
+        inner, U0 = st.scene_for, st.wall_speed
+
+        def scene_for(seed_value):
+            sc = inner(seed_value)
+            i = next(k for k, g in enumerate(sc.stages) if g.name.startswith("shear"))
+            sc.stages[i:i] = [Stage("pre-shear", n_p, before=[f"velocity top set {U0:.8g} 0 0 units box"],
+                                    origin=f"R&D: pre-shear at U0 for {args[0]} steady times"),
+                              Stage("rest", n_r, before=["velocity top set 0 0 0 units box"],
+                                    origin=f"R&D: rest for {args[1]} steady times")]
+            return sc
+        st.scene_for = scene_for
+    elif kind != "rest":
+        raise SystemExit(f"unknown arm {arm!r}: rest:TAU or preshear:P:R")
+    return v
+
+
+def _one(arm: str, seed: int, out: str) -> str:
+    path = Path(out) / f"{arm.replace(':', '_')}_s{seed}.npz"
+    if path.exists():
+        return f"{path.name}: kept"
+    v = _viscometer(arm, seed, Path(out) / "work" / path.stem)
+    r = v.run(plot=False)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, t=r.t, y=r.y_star, u=r.u_star, nu=r.nu_fit, nu_target=r.nu_target, status=r.status)
+    tmp.replace(path)
+    return f"{path.name}: nu_fit/target {r.nu_fit / r.nu_target:.3f} ({r.status})"
+
+
+def _seeds(text: str) -> list[int]:
+    from multiscale.lists import parse_list
+
+    if "-" in text and "," not in text:
+        a, b = parse_list(text.replace("-", ","), "--seeds", kind=int, low=0, example="1-16")
+        return list(range(a, b + 1))
+    return parse_list(text, "--seeds", kind=int, low=0, unique=True, example="1,2,5")
+
+
+def run(arm: str, seeds: list[int], workers: int, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for line in pool.map(_one, [arm] * len(seeds), seeds, [str(out)] * len(seeds)):
+            print(line, flush=True)
+
+
+def fit(out: Path, resamples: int = 100) -> None:
+    from multiscale import couette
+
+    st = _viscometer("rest:30", 1, out / "work" / "fit").setup
+    rng = np.random.default_rng(0)
+    arms = sorted({Path(f).name.rsplit("_s", 1)[0] for f in glob.glob(str(out / "*_s*.npz"))})
+    for arm in arms:
+        runs = [np.load(f) for f in sorted(glob.glob(str(out / f"{arm}_s*.npz")))]
+        runs = [r for r in runs if str(r["status"]) == "completed"]
+        t, y, target = runs[0]["t"], runs[0]["y"], float(runs[0]["nu_target"])
+        U = np.array([r["u"] for r in runs])
+
+        def nu(sel):
+            f = couette.fit_profiles(t, y * st.gap, U[sel].mean(0) * st.wall_speed, st.gap, st.wall_speed,
+                                     lag=True, solution=st.solution)
+            return f.nu / target
+        boot = [nu(rng.integers(0, len(U), len(U))) for _ in range(resamples)]
+        print(f"{arm}: {len(U)} start-ups, nu_fit / target {nu(slice(None)):.3f} +- {np.std(boot):.3f} "
+              f"(bootstrap over start-ups, 16-84 % [{np.percentile(boot, 16):.3f}, {np.percentile(boot, 84):.3f}])")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("run", "fit"))
+    ap.add_argument("--arm", default="rest:30")
+    ap.add_argument("--seeds", default="1-16", help="A-B or a comma list")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--resamples", type=int, default=100)
+    ap.add_argument("--out", type=Path, default=Path("out/start_up"))
+    a = ap.parse_args(argv)
+    if a.what == "run":
+        run(a.arm, _seeds(a.seeds), a.workers, a.out.resolve())
+    else:
+        fit(a.out.resolve(), a.resamples)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
