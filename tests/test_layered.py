@@ -698,3 +698,33 @@ def test_acceptance_thermal_layer_temperature_and_heat_flow():
     res = LayeredViscometer(lo, up, preset="quick").run()
     assert abs(res.layered["temperature_lower_bulk"] - 1) < 0.02
     assert res.layered["heat_flow"] > 3 * res.layered["heat_flow_stderr"]
+
+
+@pytest.mark.parametrize("a,b", [(1.0, 1.0), (1.11, 1.0), (0.9, 1.05)])
+def test_layer_viscosities_recover_each_layers_factor_from_noisy_exact_profiles(a, b):
+    """The two-viscosity fit of exact two-layer profiles (the same-fluid reference cell's geometry, 150 frames,
+    21 rows) with thermal-like noise of 0.05 U0 per point recovers both factors within 3 of its standard errors;
+    the one-nu fit of the same profiles reads neither layer when they differ (docs/coupling.md, eleventh pass)."""
+    from multiscale import couette
+    from multiscale.coupling.estimate import layer_viscosities
+    from multiscale.coupling.layered import two_layer_solution
+    from multiscale.two_layer import TwoLayerCouette
+
+    d1, d2, rho, nu, U0 = 5.25e-4, 4.75e-4, 997.05, 8.93e-7, 6.22e-3
+    target = TwoLayerCouette(d1, d2, rho, nu, rho, nu, U0)
+    true = TwoLayerCouette(d1, d2, rho, a * nu, rho, b * nu, U0)
+    t = np.linspace(0.0, 0.8 * target.steady_time, 151)[1:]
+    y = np.linspace(0.0, d1 + d2, 21)
+    u = np.asarray(true.velocity(t[:, None], y[None, :])) / U0
+    u = u + np.random.default_rng(7).normal(0.0, 0.05, u.shape)
+    f = layer_viscosities(t, y, u, target)
+    assert abs(f.lower - a) < 3 * f.lower_stderr + 1e-6 and abs(f.upper - b) < 3 * f.upper_stderr + 1e-6, f
+    assert 0 < f.lower_stderr < 0.05 and 0 < f.upper_stderr < 0.05 and f.rms == pytest.approx(0.05, rel=0.05)
+    one = couette.fit_profiles(t, (d1 + d2) - y, u * U0, d1 + d2, U0, lag=True,
+                               solution=two_layer_solution(target, nu)).nu / nu
+    if a == b:
+        assert one == pytest.approx(a, abs=0.02)
+    else:   # outside both layers' factors: the single-nu shape cannot follow two viscosities
+        assert not (min(a, b) - 0.01 <= one <= max(a, b) + 0.01), one
+    with pytest.raises(ParameterError, match="shape"):
+        layer_viscosities(t, y, u[:, :-1], target)

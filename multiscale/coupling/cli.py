@@ -141,6 +141,10 @@ def run_layered(args) -> int:
           f"{res.n_steps} steps of dt = {res.dt:.3g} s ({res.plan['limiting']}), {res.wall_time:.1f} s")
     print(f"  nu_fit = {res.nu_fit:.4g} ± {res.nu_fit_stderr:.2g} m^2/s (lower target {res.nu_target:.4g}), "
           f"nu_half = {res.nu_half:.4g}, transient RMS vs exact = {L.get('transient_rms', float('nan')):.3g} U0")
+    nan = float("nan")
+    print(f"  each layer's own fit (one factor per layer): lower {L.get('nu_fit_lower_ratio', nan):.3f} "
+          f"± {L.get('nu_fit_lower_ratio_stderr', nan):.2g}, upper {L.get('nu_fit_upper_ratio', nan):.3f} "
+          f"± {L.get('nu_fit_upper_ratio_stderr', nan):.2g} x its target")
     print(f"  interface u = {L.get('interface_velocity', float('nan')):.4g} U0 "
           f"(exact {L['interface_velocity_exact']:.4g}), slip = {L.get('interface_slip', float('nan')):.3g} U0, "
           f"slope ratio = {L.get('slope_ratio', float('nan')):.4g} (exact {L['slope_ratio_exact']:.4g})")

@@ -18,6 +18,10 @@ Everything here works on arrays already read from a run (no LAMMPS):
   start-up: for one fluid it is :math:`\eta U_0/d`, for two
   :math:`U_0/(d_1/\eta_1 + d_2/\eta_2)`, and the per-layer viscosity is
   :math:`\tau/\dot\gamma_k` with the layer's interior slope;
+* each layer's own viscosity in the transient (:func:`layer_viscosities`):
+  the whole profile fitted by the exact two-layer solution with the two
+  layers' viscosities scaled by free factors (and a start delay); a one-nu
+  fit of a cell whose layers differ reads neither of them;
 * the packing of a layer is its particles per bin over the lattice's (one
   row of ``nx`` per bin) in the bins away from the walls and the interface:
   a region is placed at the lattice's density, and depletion zones at the
@@ -26,6 +30,7 @@ Everything here works on arrays already read from a run (no LAMMPS):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +38,7 @@ import numpy as np
 from multiscale.errors import ParameterError
 
 __all__ = ["LineFit", "fit_layer", "InterfaceFit", "interface_fit", "transient_rms", "interface_mixing_profile",
-           "layer_temperature", "WallStress", "wall_stress", "packing"]
+           "layer_temperature", "WallStress", "wall_stress", "packing", "LayerViscosities", "layer_viscosities"]
 
 
 @dataclass(frozen=True)
@@ -88,6 +93,92 @@ def interface_fit(y, u_steady, y_interface: float, d: float, U0: float, *, lower
     ratio = lo.slope / up.slope if up.slope != 0 else float("nan")
     err = abs(ratio) * float(np.hypot(lo.slope_stderr / lo.slope, up.slope_stderr / up.slope)) if lo.slope else float("nan")
     return InterfaceFit(lo, up, 0.5 * (lo.value + up.value), up.value - lo.value, ratio, err)
+
+
+@dataclass(frozen=True)
+class LayerViscosities:
+    """Each layer's kinematic viscosity over its target (-), fitted to the whole profile, and the start delay (s)."""
+
+    lower: float
+    lower_stderr: float
+    upper: float
+    upper_stderr: float
+    lag_time: float
+    rms: float          # of the residual, in U0
+
+
+def layer_viscosities(t, y, u_star, model) -> LayerViscosities:
+    r"""Both layers' viscosities from the whole profile: the two-layer fit with one factor per layer.
+
+    Minimises
+
+    .. math::
+
+        \sum_{i,j}\left[u^*_{ij} - \frac{u_{a\nu_1,\,b\nu_2}(\max(t_i - t_0, 0), y_j)}{U_0}\right]^2
+
+    over :math:`(\ln a, \ln b, t_0)`, with :math:`u_{\nu_1,\nu_2}` the exact start-up of the two-layer cell
+    *model* (:class:`~multiscale.two_layer.TwoLayerCouette`; densities and thicknesses held).  Standard errors
+    from the Jacobian at the optimum, :math:`C = s^2 (J^\mathsf{T}J)^{-1}`, as for
+    :func:`multiscale.couette.fit_profiles` (frames taken as independent).
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Times since the wall started (s).
+    y : array_like, shape (Y,)
+        Bin heights from the wall at rest (m).
+    u_star : array_like, shape (T, Y)
+        Measured velocity over U0.
+    model : TwoLayerCouette
+        The cell at its target viscosities.
+
+    Returns
+    -------
+    LayerViscosities
+        ``lower = a``, ``upper = b`` (fractions of each layer's target).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from multiscale.two_layer import TwoLayerCouette
+    >>> cell = TwoLayerCouette(5e-4, 5e-4, 1000.0, 1e-6, 1000.0, 1e-6, 1e-3)
+    >>> fast = TwoLayerCouette(5e-4, 5e-4, 1000.0, 1.1e-6, 1000.0, 1e-6, 1e-3)
+    >>> t, y = np.linspace(0.01, 0.8, 20), np.linspace(0.0, 1e-3, 11)
+    >>> f = layer_viscosities(t, y, fast.velocity(t[:, None], y[None, :]) / 1e-3, cell)
+    >>> round(f.lower, 4), round(f.upper, 4)
+    (1.1, 1.0)
+    """
+    from scipy.optimize import least_squares
+
+    from multiscale.two_layer import TwoLayerCouette
+
+    t, y, u = np.asarray(t, float), np.asarray(y, float), np.asarray(u_star, float)
+    if u.shape != (t.size, y.size):
+        raise ParameterError(f"u_star must have shape (len(t), len(y)) = {(t.size, y.size)}, got {u.shape}")
+    ok = np.isfinite(u)
+    if ok.sum() < 5:
+        raise ParameterError("fewer than 5 finite profile points: no two-viscosity fit")
+    scale = model.steady_time
+
+    def residual(p):
+        cell = TwoLayerCouette(model.d1, model.d2, model.rho1, math.exp(p[0]) * model.nu1, model.rho2,
+                               math.exp(p[1]) * model.nu2, model.U0)
+        tt = np.clip(t - p[2] * scale, 0.0, None)
+        return (np.asarray(cell.velocity(tt[:, None], y[None, :])) / model.U0 - u)[ok]
+
+    fit = least_squares(residual, [0.0, 0.0, 0.0], x_scale=[0.05, 0.05, 1e-3],
+                        bounds=([-2.0, -2.0, -0.1], [2.0, 2.0, 0.1]))
+    r = fit.fun
+    dof = max(1, r.size - 3)
+    s2 = float(r @ r) / dof
+    try:
+        cov = s2 * np.linalg.inv(fit.jac.T @ fit.jac)
+        err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    except np.linalg.LinAlgError:
+        err = np.full(3, np.nan)
+    a, b = math.exp(fit.x[0]), math.exp(fit.x[1])
+    return LayerViscosities(lower=a, lower_stderr=a * float(err[0]), upper=b, upper_stderr=b * float(err[1]),
+                            lag_time=float(fit.x[2] * scale), rms=float(np.sqrt(np.mean(r ** 2))))
 
 
 def transient_rms(u_star: np.ndarray, u_exact: np.ndarray) -> float:

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from multiscale.coupling.estimate import (interface_fit, interface_mixing_profile, layer_temperature, packing,
-                                         transient_rms, wall_stress)
+from multiscale.coupling.estimate import (interface_fit, interface_mixing_profile, layer_temperature,
+                                         layer_viscosities, packing, transient_rms, wall_stress)
 from multiscale.coupling.readers import read_vector, read_windows, replica_mean
 from multiscale.coupling.region import suggested_room
 from multiscale.coupling.result import LAYERED_KEYS, LayeredResult
@@ -394,6 +394,26 @@ class LayeredViscometer(Viscometer):
                 notes.append(f"the {k} layer's bulk is packed {p:.3g} x its lattice (interface and wall depletion "
                              f"zones squeeze it): its calibrated viscosity is for the lattice's packing{fix}")
 
+    @staticmethod
+    def _layer_viscosities(out: dict, notes: list, res: ViscometerResult, y: np.ndarray, model) -> None:
+        """Each layer's viscosity from the same profiles as ``nu_fit``, one free factor per layer.
+
+        A one-nu fit of a cell whose layers differ reads neither layer, and not their mean: in the same-fluid
+        reference cell the start-ups from rest fit the DPD layer at 1.11 x and the SPH layer at 1.00 x while one
+        nu reads 0.94 x (423 start-ups, docs/coupling.md, "Eleventh pass").
+        """
+        try:
+            lv = layer_viscosities(res.t, y, res.u_star, model)
+        except ParameterError as exc:
+            notes.append(f"two-viscosity fit: {exc}")
+            return
+        out.update(nu_fit_lower_ratio=lv.lower, nu_fit_lower_ratio_stderr=lv.lower_stderr,
+                   nu_fit_upper_ratio=lv.upper, nu_fit_upper_ratio_stderr=lv.upper_stderr,
+                   nu_fit_layers_lag=lv.lag_time)
+        out["units"].update(nu_fit_lower_ratio="fraction of the lower layer's target (whole profile, one factor per "
+                                               "layer)", nu_fit_upper_ratio="fraction of the upper layer's target",
+                            nu_fit_layers_lag="s")
+
     def _layered(self, res: ViscometerResult, rundirs: list[Path]) -> LayeredResult:
         st = self.setup
         info = st.info
@@ -418,6 +438,7 @@ class LayeredViscometer(Viscometer):
         if len(res.t) >= 5:
             u_exact = np.array([model.velocity(t, y) for t in res.t]) / U0
             out["transient_rms"] = transient_rms(res.u_star, u_exact)
+            self._layer_viscosities(out, notes, res, y, model)
             steady = res.t > model.steady_time
             if steady.sum() < 3:
                 steady = res.t >= res.t[int(0.8 * len(res.t))]
