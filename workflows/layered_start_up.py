@@ -5,7 +5,8 @@ lie within 5 % of the target.  One 16-replica reference run has an error of ~11 
 layer), so the answer needs a few hundred start-ups.  This workflow runs them one seed per LAMMPS run, on as
 many worker processes as asked, keeps every start-up's profiles (``OUT/ARM_sSEED.npz``, resumable), and fits
 the mean profile of each arm with the viscometer's own fit (``couette.fit_profiles(lag=True)`` against the
-exact two-layer curves), with a bootstrap over start-ups.
+exact two-layer curves) and with the layered result's one factor per layer
+(``coupling.estimate.layer_viscosities``), each with a bootstrap over start-ups.
 
 Arms (each is the reference cell, same fluid, one replica per seed, no room: its probe names none):
 
@@ -107,8 +108,12 @@ def run(arm: str, seeds: list[int], workers: int, out: Path) -> None:
 
 def fit(out: Path, resamples: int = 100) -> None:
     from multiscale import couette
+    from multiscale.coupling.estimate import layer_viscosities
+    from multiscale.two_layer import TwoLayerCouette
 
     st = _viscometer("rest:30", 1, out / "work" / "fit").setup
+    ex = st.info["exact"]
+    model = TwoLayerCouette(ex["d1"], ex["d2"], ex["rho1"], ex["nu1"], ex["rho2"], ex["nu2"], ex["U0"])
     rng = np.random.default_rng(0)
     arms = sorted({Path(f).name.rsplit("_s", 1)[0] for f in glob.glob(str(out / "*_s*.npz"))})
     for arm in arms:
@@ -121,9 +126,16 @@ def fit(out: Path, resamples: int = 100) -> None:
             f = couette.fit_profiles(t, y * st.gap, U[sel].mean(0) * st.wall_speed, st.gap, st.wall_speed,
                                      lag=True, solution=st.solution)
             return f.nu / target
+        def layers(sel):   # the layered result's own two-viscosity fit (nu_fit_lower_ratio / nu_fit_upper_ratio)
+            f = layer_viscosities(t, st.gap * (1.0 - y), U[sel].mean(0), model)
+            return f.lower, f.upper
         boot = [nu(rng.integers(0, len(U), len(U))) for _ in range(resamples)]
         print(f"{arm}: {len(U)} start-ups, nu_fit / target {nu(slice(None)):.3f} +- {np.std(boot):.3f} "
               f"(bootstrap over start-ups, 16-84 % [{np.percentile(boot, 16):.3f}, {np.percentile(boot, 84):.3f}])")
+        lo, up = layers(slice(None))
+        two = np.array([layers(rng.integers(0, len(U), len(U))) for _ in range(max(2, resamples // 5))])
+        print(f"    one factor per layer: lower (DPD) {lo:.3f} +- {two[:, 0].std():.3f}, upper (SPH) {up:.3f} +- "
+              f"{two[:, 1].std():.3f} x target (bootstrap, {len(two)} resamples)")
 
 
 def main(argv=None) -> int:
