@@ -399,8 +399,8 @@ class LayeredViscometer(Viscometer):
         """Each layer's viscosity from the same profiles as ``nu_fit``, one free factor per layer.
 
         A one-nu fit of a cell whose layers differ reads neither layer, and not their mean: in the same-fluid
-        reference cell the start-ups from rest fit the DPD layer at 1.11 x and the SPH layer at 1.00 x while one
-        nu reads 0.94 x (423 start-ups, docs/coupling.md, "Eleventh pass").
+        reference cell the start-ups from rest fit the DPD layer at 1.10 x and the SPH layer at 0.99 x while one
+        nu reads 0.935 x (423 start-ups, docs/coupling.md, "Eleventh pass").
         """
         try:
             lv = layer_viscosities(res.t, y, res.u_star, model)
