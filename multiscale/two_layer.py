@@ -243,6 +243,11 @@ class TwoLayerCouette:
         s, _, _, c, _, _ = self._modes(1)
         return float(math.log(max(abs(c[0]) / abs(self.U0), 1e-300) / 0.003) / s[0] ** 2)
 
+    @classmethod
+    def from_metadata(cls, meta) -> "TwoLayerCouette":
+        """The cell again from :meth:`metadata` (or any mapping holding its inputs d1, d2, rho1, nu1, rho2, nu2, U0)."""
+        return cls(*(float(meta[k]) for k in ("d1", "d2", "rho1", "nu1", "rho2", "nu2", "U0")))
+
     def metadata(self) -> dict:
         """Inputs and derived quantities, with units."""
         return {"d1": self.d1, "d2": self.d2, "rho1": self.rho1, "nu1": self.nu1, "rho2": self.rho2,

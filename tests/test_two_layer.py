@@ -144,3 +144,13 @@ def test_initial_state_and_bad_input():
         m.velocity(-1.0, 0.5)
     with pytest.raises(ParameterError):
         m.velocity(1.0, 1.5)
+
+
+def test_from_metadata_rebuilds_the_same_cell():
+    """A cell rebuilt from its metadata (what a layered setup stores) has the same velocity field everywhere."""
+    from multiscale.two_layer import TwoLayerCouette
+
+    cell = TwoLayerCouette(4e-4, 6e-4, 1000.0, 1e-6, 900.0, 6e-6, 2e-3)
+    again = TwoLayerCouette.from_metadata({k: v for k, v in cell.metadata().items() if k != "units"})
+    t, y = np.linspace(0.0, cell.steady_time, 7)[:, None], np.linspace(0.0, 1e-3, 9)[None, :]
+    assert np.array_equal(again.velocity(t, y), cell.velocity(t, y)) and again.half_time == cell.half_time

@@ -51,16 +51,18 @@ def _viscometer(arm: str, seed: int, workdir: Path):
     from multiscale.two_layer import TwoLayerCouette
 
     kind, *args = arm.split(":")
-    if kind == "rest":
-        base = layered.preset
+    base = layered.preset
+    if kind == "rest":   # the preset's rest, for this cell only (the scene is built here, not at run time)
         layered.preset = lambda name: {**base(name), "equilibration_tau": float(args[0])}
-    v = LayeredViscometer(parse_layer("dpd:water", "--lower"), parse_layer("sph:water", "--upper"),
-                          preset="reference", replicas=1, room_probe=False, duration=DURATION, seed=seed,
-                          workdir=workdir)
+    try:
+        v = LayeredViscometer(parse_layer("dpd:water", "--lower"), parse_layer("sph:water", "--upper"),
+                              preset="reference", replicas=1, room_probe=False, duration=DURATION, seed=seed,
+                              workdir=workdir)
+    finally:
+        layered.preset = base
     if kind == "preshear":
         st = v.setup
-        ex = st.info["exact"]
-        steady = TwoLayerCouette(ex["d1"], ex["d2"], ex["rho1"], ex["nu1"], ex["rho2"], ex["nu2"], ex["U0"]).steady_time
+        steady = TwoLayerCouette.from_metadata(st.info["exact"]).steady_time
         n_p, n_r = (100 * int(round(float(a) * steady / st.plan.dt / 100)) for a in args)
         inner, U0 = st.scene_for, st.wall_speed
 
@@ -112,8 +114,7 @@ def fit(out: Path, resamples: int = 100) -> None:
     from multiscale.two_layer import TwoLayerCouette
 
     st = _viscometer("rest:30", 1, out / "work" / "fit").setup
-    ex = st.info["exact"]
-    model = TwoLayerCouette(ex["d1"], ex["d2"], ex["rho1"], ex["nu1"], ex["rho2"], ex["nu2"], ex["U0"])
+    model = TwoLayerCouette.from_metadata(st.info["exact"])
     rng = np.random.default_rng(0)
     arms = sorted({Path(f).name.rsplit("_s", 1)[0] for f in glob.glob(str(out / "*_s*.npz"))})
     for arm in arms:

@@ -417,8 +417,7 @@ class LayeredViscometer(Viscometer):
     def _layered(self, res: ViscometerResult, rundirs: list[Path]) -> LayeredResult:
         st = self.setup
         info = st.info
-        ex = info["exact"]
-        model = TwoLayerCouette(ex["d1"], ex["d2"], ex["rho1"], ex["nu1"], ex["rho2"], ex["nu2"], ex["U0"])
+        model = TwoLayerCouette.from_metadata(info["exact"])
         d, U0, h = st.gap, st.wall_speed, info["spacing"]
         yi, J = info["y_interface"], info["interface_row"]
         y = d * (1.0 - res.y_star)
