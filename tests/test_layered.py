@@ -282,6 +282,33 @@ def test_packing_is_bulk_particles_per_bin_over_the_lattice():
     assert np.isnan(packing(counts, 48, np.zeros(11, bool))[0])
 
 
+def test_packing_of_the_start_up_and_of_the_second_half_are_read_apart(tmp_path):
+    """The layers' packing drifts under shear (the interface mixes): the room and its note follow the start-up
+    from rest (frames before the exact steady time), the second half is reported beside it. A profile.dat whose
+    lower bulk holds 1.05 x the lattice until the steady time and 0.98 x after it reads exactly those."""
+    from multiscale.coupling.viscometer import PACKING_TOLERANCE
+    from multiscale.two_layer import TwoLayerCouette
+
+    v = LayeredViscometer(*_layers(), preset="quick")
+    info, dt = v.setup.info, v.setup.plan.dt
+    steady = TwoLayerCouette.from_metadata(info["exact"]).steady_time
+    nx, h, n_bins = info["nx"], info["spacing"], info["rows"] + 1
+    steps = np.arange(1, 41) * int(round(0.1 * steady / dt))          # 40 frames over 4 steady times
+    lines = ["# Chunk-averaged data for fix profiles and group fluid", "# Timestep Number-of-chunks Total-count",
+             "# Chunk Coord1 Ncount vx density/mass"]
+    for step in steps:
+        lines.append(f"{step} {n_bins} {nx * n_bins}")
+        fill = 1.05 if step * dt <= steady else 0.98
+        lines += [f"{j + 1} {j * h:.8g} {fill * nx:.8g} 0 1000" for j in range(n_bins)]
+    (tmp_path / "profile.dat").write_text("\n".join(lines) + "\n")
+    out, notes = {"units": {}}, []
+    v._packing(out, notes, [tmp_path], steady)
+    assert out["packing_lower_start_up"] == pytest.approx(1.05) and out["packing_lower"] == pytest.approx(0.98)
+    n = info["regions"]["lower"]["n_particles"]
+    assert 1.05 - 1 > PACKING_TOLERANCE and out["room_lower_suggested"] == round(n * (1 - 1 / 1.05))
+    assert any("1.05 x its lattice during the start-up" in m and "room=" in m for m in notes)
+
+
 # --------------------------------------------------------------------- CLI
 @pytest.mark.parametrize("argv, words", [
     (["--lower", "dpd:water"], "--upper"),
@@ -570,15 +597,15 @@ def test_quick_layered_run_same_fluid(tmp_path, capsys):
 @pytest.mark.slow
 def test_room_probe_brings_a_squeezed_dpd_layer_back_to_its_lattice_density():
     """Two fluids (eta ratio 6), quick cell: the viscous SPH layer keeps the interface zone open and the DPD bulk
-    reads above its lattice in the probe, and the start-up with that room reads closer to it.  One start-up
-    each, so the size varies with the realisation: 1.077 -> 0.987 (room 19 of 264) with the SPH layer of
-    session 12, 1.056 -> 1.037 with session 13's (the layer's mu moved by the 2D model's recalibration);
-    reference cell, 16 replicas: 1.066 -> 1.005 with room 33 (docs/coupling.md sixth pass)."""
+    reads above its lattice in the probe, and the start-up with that room reads closer to it (both during the
+    start-up from rest, the window the probe judges).  One start-up each, so the size varies with the
+    realisation; reference cell, 16 replicas: 1.079 -> 1.000 with room 38 (docs/coupling.md, twelfth pass;
+    sixth pass, judged on the second half of the shear: 1.066 -> 1.005 with room 33)."""
     lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
     v = LayeredViscometer(lo, up, preset="quick", room_probe=True)
     L = v.run(plot=False).layered
     assert L["room_lower_probe_packing"] > 1.03 and L["room_lower"] > 0
-    assert abs(L["packing_lower"] - 1) < abs(L["room_lower_probe_packing"] - 1)
+    assert abs(L["packing_lower_start_up"] - 1) < abs(L["room_lower_probe_packing"] - 1)
 
 
 @pytest.mark.slow
@@ -637,8 +664,8 @@ def same_fluid_reference():
 @pytest.fixture(scope="module")
 def two_fluids_reference():
     """dpd:water below, an SPH fluid of eta ratio 6.05 above, reference cell: its room probe, then its 16
-    replicas (~10-20 min). Without a room its DPD bulk read 1.066 x the lattice (upper slope +8.8 %); with room 33
-    1.005 x (docs/coupling.md, "Sixth pass")."""
+    replicas (~12 min). The probe reads the DPD bulk at 1.079 x its lattice during the start-up and leaves 38 beads
+    out: 1.000 x then (docs/coupling.md, "Twelfth pass"; without a room the upper slope read +8.8 %, sixth pass)."""
     lo, up = _layers("dpd:water", "sph:density=997.05,viscosity=5.4e-6")
     return LayeredViscometer(lo, up, preset="reference").run()
 
@@ -655,6 +682,9 @@ def test_acceptance_same_fluid_small_interface_slip(same_fluid_reference):
 @pytest.mark.long
 @pytest.mark.xfail(reason=ACCEPTANCE, strict=False)
 def test_acceptance_same_fluid_one_nu(same_fluid_reference):
+    """Item 2 by the command a user types: 16 replicas resolve nu to +-0.11 (0.855 +- 0.100 in session 15), so this
+    can fail by noise alone; with the DPD layer's room, 246 start-ups read 0.980 +- 0.023 (docs/coupling.md,
+    "Twelfth pass": `workflows/layered_start_up.py run --arm room:22`)."""
     res = same_fluid_reference
     assert abs(res.nu_fit / res.nu_target - 1) < 0.05
 

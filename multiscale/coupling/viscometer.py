@@ -39,8 +39,14 @@ __all__ = ["LayeredViscometer", "LayeredResult", "LAYERED_KEYS"]
 
 
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
-#: a layer's bulk packing this far from its lattice's is noted (and, with a room option, given room)
-PACKING_TOLERANCE = 0.03
+#: a layer's bulk packing during the start-up this far from its lattice's is noted (and, with a room option, given
+#: room): a DPD layer's viscosity goes as its packing squared (the dissipative part, n^2 gamma), so 1 % of packing
+#: is 2 % of viscosity; the same-fluid reference cell's DPD bulk sits at 1.036 during the start-up from rest and
+#: its start-up read that layer at 1.10 x (docs/coupling.md, "Twelfth pass"; 0.03 until then, judged on the
+#: second half of the shear, 1.02, so that cell got no room)
+PACKING_TOLERANCE = 0.01
+#: the same, noted only, for a layer with no room option (an SPH layer's particles carry their own density)
+PACKING_NOTE = 0.03
 #: lower-layer fraction above the interface at the end of the shear beyond which a note warns: the same-fluid
 #: reference cell (Newtonian SPH layer) goes from ~0.02 to ~0.06 over its 2.5 steady times and to 0.27 over 9.6;
 #: its blow-ups under long shear came with 0.11-0.21 mixed in (docs/coupling.md, "Seventh pass")
@@ -89,9 +95,9 @@ class LayeredViscometer(Viscometer):
         period's steady part (sign-corrected).  It reads the cell about its sheared state, which need not be its
         rest state, and a long shear mixes the interface (docs/coupling.md, "Seventh pass").
     room_probe : bool, optional
-        Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing under
-        shear, and give a layer whose framework offers a room option (``Region.room_option``) and which is packed
-        more than 3 % above its lattice the room that brings it back (:func:`~multiscale.coupling.region.
+        Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing during
+        the start-up from rest, and give a layer whose framework offers a room option (``Region.room_option``) and
+        which is packed more than ``PACKING_TOLERANCE`` (1 %) above its lattice the room that brings it back (:func:`~multiscale.coupling.region.
         suggested_room`), unless that option is set; default the preset's ``room_probe`` (on in ``reference``).
         The depletion zones depend on the neighbour under shear (docs/coupling.md, sixth pass), so the room is
         measured, not predicted.
@@ -214,7 +220,7 @@ class LayeredViscometer(Viscometer):
         changed = {}
         for k in open_rooms:
             room = L.get(f"room_{k}_suggested")
-            self.room_probed[k] = {"packing": L.get(f"packing_{k}"), "room": int(room or 0)}
+            self.room_probed[k] = {"packing": L.get(f"packing_{k}_start_up"), "room": int(room or 0)}
             if room:
                 changed[k] = {**self.region_options.get(k, {}), regions[k]["room_option"]: int(room)}
         if changed:
@@ -351,13 +357,17 @@ class LayeredViscometer(Viscometer):
                          f"{ws.bottom / model.tau:.3g}, top {ws.top / model.tau:.3g}): the layers' steady viscosities "
                          f"by stress / slope are " + (", ".join(per_layer) or "unknown") + " x their targets")
 
-    def _packing(self, out: dict, notes: list, rundirs: list[Path]) -> None:
-        """Each layer's bulk particles per bin over the lattice's, second half of the shear (docs/coupling.md)."""
+    def _packing(self, out: dict, notes: list, rundirs: list[Path], steady_time: float) -> None:
+        """Each layer's bulk particles per bin over the lattice's: during the start-up from rest (the frames of the
+        first half period before the exact steady time, what the transient estimators read) and in the second
+        half of the shear (the steady estimators'); the note and the room follow the start-up's (docs/coupling.md,
+        "Twelfth pass": the layers' packing drifts under shear as the interface mixes)."""
         from multiscale.lammps_files import read_ave_chunk
 
         info = self.setup.info
         J, N, nx = info["interface_row"], info["rows"] - 1, info["nx"]
-        per = []
+        dt = self.setup.plan.dt
+        late, early = [], []
         for r in rundirs:
             path = r / "profile.dat"
             if not path.exists():
@@ -367,32 +377,43 @@ class LayeredViscometer(Viscometer):
                 continue
             cols = raw["columns"]
             row_of = np.rint(raw["data"][0, :, cols.index("Coord1")] / info["spacing"]).astype(int)
-            counts = raw["data"][len(raw["steps"]) // 2:, :, cols.index("Ncount")].mean(axis=0)
-            per.append((row_of, counts))
-        if not per:
+            counts = raw["data"][:, :, cols.index("Ncount")]
+            steps = np.asarray(raw["steps"], float)
+            first = np.flatnonzero(np.diff(steps) < 0)          # a later half period restarts the step count
+            n_first = int(first[0]) + 1 if len(first) else len(steps)
+            start_up = np.flatnonzero(steps[:n_first] * dt <= steady_time)
+            start_up = start_up if len(start_up) else np.arange(n_first)
+            late.append((row_of, counts[len(steps) // 2:].mean(axis=0)))
+            early.append(counts[start_up].mean(axis=0))
+        if not late:
             return
-        row_of = per[0][0]
-        counts = np.mean([c for _, c in per], axis=0)
+        row_of = late[0][0]
+        windows = {"": np.mean([c for _, c in late], axis=0), "_start_up": np.mean(early, axis=0)}
         # bulk: more than 3 rows from the interface plane (J - 1/2) and 2 from the layer's own wall row
         bulk = {"lower": (row_of >= 2) & (row_of <= J - 4), "upper": (row_of >= J + 3) & (row_of <= N - 2)}
-        out["particles_per_bin"] = counts
+        out["particles_per_bin"] = windows[""]
         for k, mask in bulk.items():
             if mask.sum() < 2:
                 continue
-            p, e = packing(counts, nx, mask)
-            out[f"packing_{k}"], out[f"packing_{k}_stderr"] = p, e
-            out["units"][f"packing_{k}"] = "bulk particles per bin over the lattice's nx"
-            if abs(p - 1.0) > PACKING_TOLERANCE:
-                reg = info["regions"][k]
-                opt = reg.get("room_option")
+            for tag, counts in windows.items():
+                p, e = packing(counts, nx, mask)
+                out[f"packing_{k}{tag}"], out[f"packing_{k}{tag}_stderr"] = p, e
+            out["units"][f"packing_{k}"] = "bulk particles per bin over the lattice's nx, second half of the shear"
+            out["units"][f"packing_{k}_start_up"] = ("bulk particles per bin over the lattice's nx, the start-up from "
+                                                     "rest (before the exact steady time)")
+            p = out[f"packing_{k}_start_up"]
+            reg = info["regions"][k]
+            opt = reg.get("room_option")
+            if abs(p - 1.0) > (PACKING_TOLERANCE if opt else PACKING_NOTE):
                 fix = ""
                 if opt and p > 1.0:
                     room = suggested_room(reg["n_particles"], p, int(reg.get("options", {}).get(opt) or 0))
                     out[f"room_{k}_suggested"] = room
                     out["units"][f"room_{k}_suggested"] = f"particles left out (region option {opt})"
                     fix = f"; rerun with --{k}-options {opt}={room} to give them room"
-                notes.append(f"the {k} layer's bulk is packed {p:.3g} x its lattice (interface and wall depletion "
-                             f"zones squeeze it): its calibrated viscosity is for the lattice's packing{fix}")
+                notes.append(f"the {k} layer's bulk is packed {p:.3g} x its lattice during the start-up (interface "
+                             f"and wall depletion zones squeeze it): its calibrated viscosity is for the lattice's "
+                             f"packing{fix}")
 
     @staticmethod
     def _layer_viscosities(out: dict, notes: list, res: ViscometerResult, y: np.ndarray, model) -> None:
@@ -400,7 +421,9 @@ class LayeredViscometer(Viscometer):
 
         A one-nu fit of a cell whose layers differ reads neither layer, and not their mean: in the same-fluid
         reference cell the start-ups from rest fit the DPD layer at 1.10 x and the SPH layer at 0.99 x while one
-        nu reads 0.935 x (423 start-ups, docs/coupling.md, "Eleventh pass").
+        nu reads 0.935 x (423 start-ups, docs/coupling.md, "Eleventh pass"); that DPD layer was packed 1.036 x
+        its lattice during the start-up, which the exact solution turns into a one-nu reading of 0.946 ("Twelfth
+        pass").
         """
         try:
             lv = layer_viscosities(res.t, y, res.u_star, model)
@@ -486,7 +509,7 @@ class LayeredViscometer(Viscometer):
                     out["transient_rms_start_ups"] = len(devs)
                     self._fit_by_protocol(out, notes, res, segs, n)
             self._steady_stress(out, notes, model, rundirs)
-        self._packing(out, notes, rundirs)
+        self._packing(out, notes, rundirs, model.steady_time)
         comps = [self._composition(r, h, info["length"]) for r in rundirs]
         comps = [c for c in comps if c is not None and len(c) >= 2]
         if comps:
@@ -546,7 +569,8 @@ class LayeredViscometer(Viscometer):
         for k, probed in self.room_probed.items():
             out[f"room_{k}"], out[f"room_{k}_probe_packing"] = probed["room"], probed["packing"]
             out["units"][f"room_{k}"] = "particles left out of the lattice fill, set by the room probe"
-            out["units"][f"room_{k}_probe_packing"] = "bulk particles per bin over the lattice's nx, one start-up"
+            out["units"][f"room_{k}_probe_packing"] = ("bulk particles per bin over the lattice's nx, one start-up "
+                                                      "from rest (before the exact steady time)")
             notes.append(f"room probe: one start-up read the {k} layer's bulk at {probed['packing']:.3g} x its lattice; "
                          + (f"{probed['room']} particles left out" if probed["room"] else "no room needed"))
         fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(ViscometerResult)}
