@@ -11,6 +11,11 @@ exact two-layer curves) and with the layered result's one factor per layer
 Arms (each is the reference cell, same fluid, one replica per seed, no room: its probe names none):
 
 * ``rest:TAU`` -- the shipped protocol with TAU DPD time units at rest before the start (the preset's 30);
+* ``wall:GW`` -- the shipped protocol with the DPD wall friction factor GW (the DPD region's ``wall_friction``,
+  the preset's 5) in place of the preset's: where the DPD layer's no-slip plane lies (docs/coupling.md, twelfth
+  pass);
+* ``room:R`` -- the shipped protocol with R beads of the DPD layer left out (its ``room`` option): the
+  layer's bulk packing during the start-up (docs/coupling.md, twelfth pass);
 * ``preshear:P:R`` -- first +U0 for P steady times, then R steady times at rest, then the measured start-up
   (rheometry's pre-shear and rest; an R&D stage inserted into the scene, not a product option).
 
@@ -51,13 +56,15 @@ def _viscometer(arm: str, seed: int, workdir: Path):
     from multiscale.two_layer import TwoLayerCouette
 
     kind, *args = arm.split(":")
+    options = ({"lower": {"wall_friction": float(args[0])}} if kind == "wall" else
+               {"lower": {"room": int(args[0])}} if kind == "room" else None)
     base = layered.preset
     if kind == "rest":   # the preset's rest, for this cell only (the scene is built here, not at run time)
         layered.preset = lambda name: {**base(name), "equilibration_tau": float(args[0])}
     try:
         v = LayeredViscometer(parse_layer("dpd:water", "--lower"), parse_layer("sph:water", "--upper"),
                               preset="reference", replicas=1, room_probe=False, duration=DURATION, seed=seed,
-                              workdir=workdir)
+                              workdir=workdir, region_options=options)
     finally:
         layered.preset = base
     if kind == "preshear":
@@ -75,8 +82,8 @@ def _viscometer(arm: str, seed: int, workdir: Path):
                                     origin=f"R&D: rest for {args[1]} steady times")]
             return sc
         st.scene_for = scene_for
-    elif kind != "rest":
-        raise SystemExit(f"unknown arm {arm!r}: rest:TAU or preshear:P:R")
+    elif kind not in ("rest", "wall", "room"):
+        raise SystemExit(f"unknown arm {arm!r}: rest:TAU, wall:GW, room:R or preshear:P:R")
     return v
 
 
@@ -137,6 +144,34 @@ def fit(out: Path, resamples: int = 100) -> None:
         two = np.array([layers(rng.integers(0, len(U), len(U))) for _ in range(max(2, resamples // 5))])
         print(f"    one factor per layer: lower (DPD) {lo:.3f} +- {two[:, 0].std():.3f}, upper (SPH) {up:.3f} +- "
               f"{two[:, 1].std():.3f} x target (bootstrap, {len(two)} resamples)")
+        plane = np.array([_wall_plane(t, y, U[sel].mean(0), model) for sel in
+                          [slice(None)] + [rng.integers(0, len(U), len(U)) for _ in range(max(2, resamples // 5))]])
+        print(f"    one nu with the bottom wall's no-slip plane free: nu / target {plane[0, 0]:.3f} +- "
+              f"{plane[1:, 0].std():.3f}, plane {plane[0, 1]:+.4f} +- {plane[1:, 1].std():.4f} d above the first "
+              f"fluid row (bootstrap, {len(plane) - 1} resamples)")
+
+
+def _wall_plane(t, y_star, u, model):
+    """One nu and the bottom wall's no-slip plane (a height above the first fluid row, in units of the gap) fitted
+    to the whole profile: the exact two-layer start-up of a lower layer thinner by that height (R&D: where the
+    DPD wall row grips its layer, docs/coupling.md, twelfth pass)."""
+    from scipy.optimize import least_squares
+
+    from multiscale.two_layer import TwoLayerCouette
+
+    d = model.d1 + model.d2
+    yb = d * (1.0 - y_star)
+
+    def residual(p):
+        nu, lag, shift = p
+        cell = TwoLayerCouette(model.d1 - shift * d, model.d2, model.rho1, nu * model.nu1, model.rho2,
+                               nu * model.nu2, model.U0)
+        tt = np.clip(t - lag, 0.0, None)
+        return (np.asarray(cell.velocity(tt[:, None], np.clip(yb - shift * d, 0.0, None)[None, :])) / model.U0
+                - u).ravel()
+
+    r = least_squares(residual, [1.0, 0.0, 0.0], x_scale=[0.05, 1e-3, 0.01])
+    return r.x[0], r.x[2]
 
 
 def main(argv=None) -> int:
