@@ -257,6 +257,27 @@ def test_lees_edwards_ideal_fluid_matches_published():
 
 
 @pytest.mark.slow
+def test_lees_edwards_2d_reads_the_layered_sets_steady_viscosity():
+    """The 2D path of workflows/dpd_lees_edwards.py (new for the twelfth pass, docs/coupling.md) on the layered
+    DPD set (a 5, gamma 60, 4 beads per rc^2) against the fourth pass's own 2D Lees-Edwards deck, stored in
+    data/dpd_viscosity_2d.json: 1.092 +- 0.009 (10 runs of 1000 tau); this workflow read 1.080, 1.067, 1.097
+    (seeds 1-3, 400 tau)."""
+    import importlib.util
+    from pathlib import Path
+
+    from multiscale.frameworks.dpd_region import calibration_2d
+
+    path = Path(__file__).resolve().parents[1] / "workflows" / "dpd_lees_edwards.py"
+    spec = importlib.util.spec_from_file_location("dpd_lees_edwards", path)
+    le = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(le)
+    ref, ref_err = calibration_2d(5.0, 60.0)["cross_checks"]["lees_edwards_minus_pxy_fourth_pass"]
+    r = le.measure(a=5.0, gamma=60.0, density=4.0, rate=0.2, dt=0.004, box=12.0, time=400.0, seed=1, dimension=2)
+    assert r["dimension"] == 2 and abs(r["temperature"] - 1.0) < 0.01, r
+    assert abs(r["nu"] - ref) < 3 * math.hypot(r["nu_stderr"], ref_err), r
+
+
+@pytest.mark.slow
 def test_calibration_workflow_records_the_viscometers_own_estimator(tmp_path):
     """workflows/calibrate_dpd.py maps time through what the viscometer answers with (the stress route), keeps
     the fit as a check, writes only --out (the shipped table untouched) and refuses a directory as --out."""
