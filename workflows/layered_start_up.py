@@ -8,7 +8,8 @@ the mean profile of each arm with the viscometer's own fit (``couette.fit_profil
 exact two-layer curves) and with the layered result's one factor per layer
 (``coupling.estimate.layer_viscosities``), each with a bootstrap over start-ups.
 
-Arms (each is the reference cell, same fluid, one replica per seed, no room: its probe names none):
+Arms (each is the reference cell, same fluid, one replica per seed, no room unless the arm gives one; the
+probe is off):
 
 * ``rest:TAU`` -- the shipped protocol with TAU DPD time units at rest before the start (the preset's 30);
 * ``wall:GW`` -- the shipped protocol with the DPD wall friction factor GW (the DPD region's ``wall_friction``,

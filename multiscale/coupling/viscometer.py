@@ -40,8 +40,8 @@ __all__ = ["LayeredViscometer", "LayeredResult", "LAYERED_KEYS"]
 
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
 #: a layer's bulk packing during the start-up this far from its lattice's is noted (and, with a room option, given
-#: room): a DPD layer's viscosity goes as its packing squared (the dissipative part, n^2 gamma), so 1 % of packing
-#: is 2 % of viscosity; the same-fluid reference cell's DPD bulk sits at 1.036 during the start-up from rest and
+#: room): a DPD layer's viscosity goes as its packing to the power ~2.1 (Lees-Edwards; the dissipative part alone
+#: n^2), so 1 % of packing is 2 % of viscosity; the same-fluid reference cell's DPD bulk sits at 1.036 during the start-up from rest and
 #: its start-up read that layer at 1.10 x (docs/coupling.md, "Twelfth pass"; 0.03 until then, judged on the
 #: second half of the shear, 1.02, so that cell got no room)
 PACKING_TOLERANCE = 0.01
@@ -97,8 +97,8 @@ class LayeredViscometer(Viscometer):
     room_probe : bool, optional
         Before the replicas, run one start-up (seed ``seed + 7919``) to measure each layer's bulk packing during
         the start-up from rest, and give a layer whose framework offers a room option (``Region.room_option``) and
-        which is packed more than ``PACKING_TOLERANCE`` (1 %) above its lattice the room that brings it back (:func:`~multiscale.coupling.region.
-        suggested_room`), unless that option is set; default the preset's ``room_probe`` (on in ``reference``).
+        which is packed more than ``PACKING_TOLERANCE`` (1 %) above its lattice the room that brings it back
+        (:func:`~multiscale.coupling.region.suggested_room`), unless that option is set; default the preset's ``room_probe`` (on in ``reference``).
         The depletion zones depend on the neighbour under shear (docs/coupling.md, sixth pass), so the room is
         measured, not predicted.
     accept : float
