@@ -41,9 +41,9 @@ __all__ = ["LayeredViscometer", "LayeredResult", "LAYERED_KEYS"]
 STEADY_WINDOWS = 10   # force windows past the exact steady time a wall-stress estimate needs (per start-up)
 #: a layer's bulk packing during the start-up this far from its lattice's is noted (and, with a room option, given
 #: room): a DPD layer's viscosity goes as its packing to the power ~2.1 (Lees-Edwards; the dissipative part alone
-#: n^2), so 1 % of packing is 2 % of viscosity; the same-fluid reference cell's DPD bulk sits at 1.036 during the start-up from rest and
-#: its start-up read that layer at 1.10 x (docs/coupling.md, "Twelfth pass"; 0.03 until then, judged on the
-#: second half of the shear, 1.02, so that cell got no room)
+#: n^2), so 1 % of packing is 2 % of viscosity; the same-fluid reference cell's DPD bulk sits at 1.036 during the
+#: start-up from rest and its start-up read that layer at 1.10 x (docs/coupling.md, "Twelfth pass"; 0.03 until
+#: then, judged on the second half of the shear, 1.02, so that cell got no room)
 PACKING_TOLERANCE = 0.01
 #: the same, noted only, for a layer with no room option (an SPH layer's particles carry their own density)
 PACKING_NOTE = 0.03
